@@ -1,0 +1,39 @@
+//! Cerebral vessel anatomy for endonav.
+//!
+//! **Model.** A case is a [`VesselTree`] (centerline polylines with a lumen radius per
+//! point, anatomical labels, joints at bifurcations) plus the devices' insertion point in
+//! each cervical ICA and ten targets along each MCA. The lumen is the union of the
+//! branches' tubes (or an imported wall mesh when a case carries one).
+//!
+//! **Units and frame.** Millimetres everywhere; world frame is LPS as in DICOM and 3D
+//! Slicer markups: +x toward the patient's left, +y posterior, +z superior. The
+//! anterior–posterior projection looks along +y and keeps (x, z).
+//!
+//! **Invariants.** A validated tree has ≥ 2 finite, distinct points per branch, one
+//! positive radius per point, joints that refer to existing points, and is connected.
+//! Every random operation takes an explicit seed.
+#![warn(missing_docs)]
+
+mod augment;
+mod builtin;
+mod case;
+mod error;
+mod generate;
+mod io;
+mod lumen;
+mod mesh;
+mod morphometry;
+mod paths;
+mod render;
+mod tree;
+
+pub use builtin::{builtin_case, BUILTIN_NAMES};
+pub use case::{Case, Insertion, Provenance, Target, CASE_FORMAT_VERSION};
+pub use error::{AnatomyError, Result};
+pub use lumen::{Lumen, WallSample};
+pub use mesh::TriMesh;
+pub use tree::{
+    Artery, Branch, BranchEnd, BranchId, IcaSegment, Joint, Label, SegmentMark, Side, VesselTree,
+};
+// Re-exports of augment, builtin, generate, io, morphometry, paths, render and the lumen
+// indexes are added by the modules' owners below.

@@ -1,0 +1,15 @@
+//! Helpers shared by subcommands.
+
+use std::path::Path;
+
+use anyhow::{Context, Result};
+
+#[allow(dead_code)] // used by the subcommands as they land
+/// A built-in case name (e.g. `vasc01`) or a path to a case JSON file.
+pub fn load_case(name_or_path: &str) -> Result<anatomy::Case> {
+    if Path::new(name_or_path).exists() {
+        return anatomy::Case::load(name_or_path)
+            .with_context(|| format!("loading case file {name_or_path}"));
+    }
+    Ok(anatomy::builtin_case(name_or_path)?)
+}

@@ -1,0 +1,44 @@
+//! The `endonav` command-line tool: parses arguments, dispatches, prints errors.
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+mod anatomy;
+mod common;
+
+/// endonav: train and evaluate agents that steer a micro-catheter and micro-guidewire
+/// from the internal carotid artery to the middle cerebral artery.
+#[derive(Parser, Debug)]
+#[command(name = "endonav", version, about, propagate_version = true)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Vessel anatomy: built-in cases, generator, import/export, pictures.
+    #[command(subcommand)]
+    Anatomy(anatomy::AnatomyCmd),
+}
+
+fn run(cli: Cli) -> anyhow::Result<ExitCode> {
+    match cli.command {
+        Command::Anatomy(cmd) => anatomy::run(cmd),
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match run(cli) {
+        Ok(code) => code,
+        Err(err) => {
+            eprintln!("error: {err}");
+            for cause in err.chain().skip(1) {
+                eprintln!("  caused by: {cause}");
+            }
+            ExitCode::FAILURE
+        }
+    }
+}
