@@ -189,3 +189,57 @@ impl Case {
         self.tree.find_one(Artery::Ica, side)
     }
 }
+
+/// Arc length from the ICA origin to the standard insertion point (guide catheter tip), mm.
+///
+/// 20 mm puts the guide catheter tip in the straight upper-cervical ICA as in the paper's
+/// setup (a stable guide in the cervical ICA), clear of the bifurcation; on short ICAs it
+/// is clamped to a quarter of the branch.
+pub const INSERTION_ARC_MM: f64 = 20.0;
+
+/// Number of targets per MCA (the paper's ten centerline points).
+pub const TARGETS_PER_SIDE: usize = 10;
+
+/// The standard insertion point on `side`: [`INSERTION_ARC_MM`] along the ICA from its
+/// origin, pointing along the centerline tangent (distal). `None` without a labelled ICA.
+pub fn standard_insertion(tree: &VesselTree, side: Side) -> Option<Insertion> {
+    let branch = tree.find_one(Artery::Ica, side)?;
+    let b = &tree.branches[branch];
+    let arc_mm = INSERTION_ARC_MM.min(0.25 * b.length_mm());
+    let (point_mm, _) = b.sample(arc_mm);
+    let ahead = b.sample(arc_mm + 0.5).0;
+    let behind = b.sample((arc_mm - 0.5).max(0.0)).0;
+    let direction = (ahead - behind).normalize_or_zero();
+    if direction == DVec3::ZERO {
+        return None;
+    }
+    Some(Insertion {
+        side,
+        point_mm,
+        direction,
+        branch,
+        arc_mm,
+    })
+}
+
+/// The standard target set on `side`: [`TARGETS_PER_SIDE`] centerline points along the M1,
+/// evenly spaced in arc length from a quarter of its length to its distal end (so that
+/// reaching the ICA terminus alone never counts as success). Empty without a labelled M1.
+pub fn standard_targets(tree: &VesselTree, side: Side) -> Vec<Target> {
+    let Some(branch) = tree.find_one(Artery::M1, side) else {
+        return Vec::new();
+    };
+    let b = &tree.branches[branch];
+    let len = b.length_mm();
+    (0..TARGETS_PER_SIDE)
+        .map(|i| {
+            let arc_mm = len * (0.25 + 0.75 * i as f64 / (TARGETS_PER_SIDE - 1) as f64);
+            Target {
+                side,
+                point_mm: b.sample(arc_mm).0,
+                branch,
+                arc_mm,
+            }
+        })
+        .collect()
+}

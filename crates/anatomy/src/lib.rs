@@ -28,7 +28,10 @@ mod render;
 mod tree;
 
 pub use builtin::{builtin_case, BUILTIN_NAMES};
-pub use case::{Case, Insertion, Provenance, Target, CASE_FORMAT_VERSION};
+pub use case::{
+    standard_insertion, standard_targets, Case, Insertion, Provenance, Target, CASE_FORMAT_VERSION,
+    INSERTION_ARC_MM, TARGETS_PER_SIDE,
+};
 pub use error::{AnatomyError, Result};
 pub use lumen::{Lumen, WallSample};
 pub use mesh::TriMesh;
