@@ -24,7 +24,7 @@ mod lumen;
 mod mesh;
 mod morphometry;
 mod paths;
-mod render;
+pub mod render;
 mod tree;
 
 pub use builtin::{builtin_case, BUILTIN_NAMES};
@@ -35,6 +35,7 @@ pub use case::{
 pub use error::{AnatomyError, Result};
 pub use lumen::{Lumen, WallSample};
 pub use mesh::TriMesh;
+pub use render::{render_case, Projection, RenderOptions};
 pub use tree::{
     Artery, Branch, BranchEnd, BranchId, IcaSegment, Joint, Label, SegmentMark, Side, VesselTree,
 };

@@ -1,0 +1,183 @@
+//! The lumen as an angiogram-like projection: every vessel a light-grey tube with a darker
+//! outline, composited multiplicatively so that vessels crossing in projection read darker
+//! and the far vessel's outline shows through the near one, as contrast does on X-ray.
+//!
+//! Vessels that merely *continue* into each other must not darken at the seam. Each branch
+//! is cut into pieces of about [`LumenStyle::piece_mm`]; at every pixel each piece knows
+//! the depth of its nearest centerline point and how far its tube extends along the ray
+//! there (radius / sin of the angle to the view direction, capped by the segment). Pieces
+//! whose depth intervals overlap on that ray are one body of contrast: they are united
+//! (minimum signed distance) before shading, so seams and bifurcations stay clean. Pieces
+//! apart in depth (left and right ICAs in the lateral view, the two limbs of a carotid
+//! siphon in AP) multiply, like stacked contrast.
+
+use serde::{Deserialize, Serialize};
+
+use super::canvas::{Canvas, Rect, SdfLayer};
+use super::color::Rgb;
+use super::panel::Panel;
+use crate::tree::VesselTree;
+
+/// How the lumen is shaded.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct LumenStyle {
+    /// Transmittance of one vessel layer: the background is multiplied by this colour where
+    /// a vessel covers it (default grey 0.80, i.e. light grey on white).
+    pub fill: Rgb,
+    /// Transmittance of the outline ring (default grey 0.40).
+    pub outline: Rgb,
+    /// Outline ring width, px, inside the lumen boundary (default 1.5).
+    pub outline_px: f64,
+    /// Length of the pieces a branch is cut into for overlap shading, mm (default 10;
+    /// never shorter than four radii).
+    pub piece_mm: f64,
+}
+
+impl Default for LumenStyle {
+    fn default() -> Self {
+        LumenStyle {
+            fill: Rgb::grey(0.80),
+            outline: Rgb::grey(0.40),
+            outline_px: 1.5,
+            piece_mm: 10.0,
+        }
+    }
+}
+
+/// Draw the projected lumen of `tree` into `panel` (clipped to the canvas clip ∩ panel).
+pub fn draw_lumen(canvas: &mut Canvas, panel: &Panel, tree: &VesselTree, style: &LumenStyle) {
+    let s = panel.px_per_mm;
+    let piece_mm = if style.piece_mm.is_finite() && style.piece_mm > 0.0 {
+        style.piece_mm
+    } else {
+        LumenStyle::default().piece_mm
+    };
+    let view = panel.projection.view_dir();
+
+    // 1. Per piece, over its own pixel window: (pixel, piece, signed distance px,
+    //    depth mm, depth half-extent mm) of the nearest segment.
+    let width = canvas.width() as i64;
+    let clip = canvas.clip().intersection(&panel.rect);
+    let mut entries: Vec<(u32, u32, f32, f32, f32)> = Vec::new();
+    let mut piece_id = 0u32;
+    for b in &tree.branches {
+        let n = b.points_mm.len().min(b.radii_mm.len());
+        if n < 2 {
+            continue;
+        }
+        let arc = b.arc_lengths_mm();
+        let mut lo = 0;
+        while lo < n - 1 {
+            let mut hi = lo + 1;
+            let mut rmax = b.radii_mm[lo].max(b.radii_mm[hi]);
+            while hi < n - 1 && arc[hi] - arc[lo] < piece_mm.max(4.0 * rmax) {
+                hi += 1;
+                rmax = rmax.max(b.radii_mm[hi]);
+            }
+            // Do not leave a stub shorter than half a piece at the end.
+            if hi < n - 1 && arc[n - 1] - arc[hi] < 0.5 * piece_mm.max(4.0 * rmax) {
+                hi = n - 1;
+            }
+            let pts: Vec<[f64; 2]> = (lo..=hi).map(|i| panel.to_px(b.points_mm[i])).collect();
+            let mut bb = Rect::from_xywh(pts[0][0], pts[0][1], 0.0, 0.0);
+            for p in &pts {
+                bb.x0 = bb.x0.min(p[0]);
+                bb.y0 = bb.y0.min(p[1]);
+                bb.x1 = bb.x1.max(p[0]);
+                bb.y1 = bb.y1.max(p[1]);
+            }
+            if let Some(mut layer) = SdfLayer::new(bb.inflate(rmax * s + 1.0), clip) {
+                for i in lo..hi {
+                    let (p0, p1) = (b.points_mm[i], b.points_mm[i + 1]);
+                    let (r0, r1) = (b.radii_mm[i], b.radii_mm[i + 1]);
+                    let seg = p1 - p0;
+                    let len = seg.length();
+                    let cos = if len > 0.0 {
+                        (seg.dot(view) / len).abs()
+                    } else {
+                        1.0
+                    };
+                    let sin = (1.0 - cos * cos).max(0.0).sqrt();
+                    let half = |r: f64| (r / sin.max(0.05)).min(0.5 * len * cos + r) as f32;
+                    let d0 = panel.projection.depth_mm(p0) as f32;
+                    let d1 = panel.projection.depth_mm(p1) as f32;
+                    layer.capsule_aux(
+                        pts[i - lo],
+                        pts[i + 1 - lo],
+                        [r0 * s, r1 * s],
+                        [Rgb::BLACK; 2],
+                        [[d0, half(r0)], [d1, half(r1)]],
+                    );
+                }
+                for y in 0..layer.h {
+                    for x in 0..layer.w {
+                        let k = (y * layer.w + x) as usize;
+                        let sd = layer.sdf[k];
+                        if sd < 0.5 {
+                            let gx = (layer.x0 + x) as i64;
+                            let gy = (layer.y0 + y) as i64;
+                            let [z, h] = layer.aux[k];
+                            entries.push(((gy * width + gx) as u32, piece_id, sd, z, h));
+                        }
+                    }
+                }
+            }
+            piece_id += 1;
+            lo = hi;
+        }
+    }
+    entries.sort_unstable_by_key(|e| (e.0, e.1));
+
+    // 2. Per pixel: unite pieces whose depth intervals overlap, then attenuate once per
+    //    remaining layer (fill, plus the outline ring just inside the boundary).
+    let w = style.outline_px.max(0.0) as f32;
+    let mut parent: Vec<usize> = Vec::new();
+    let mut comp_sdf: Vec<f32> = Vec::new();
+    let mut start = 0;
+    while start < entries.len() {
+        let pix = entries[start].0;
+        let mut end = start + 1;
+        while end < entries.len() && entries[end].0 == pix {
+            end += 1;
+        }
+        let group = &entries[start..end];
+        let (x, y) = ((pix as i64 % width) as i32, (pix as i64 / width) as i32);
+        parent.clear();
+        parent.extend(0..group.len());
+        for a in 0..group.len() {
+            for b in a + 1..group.len() {
+                let (ea, eb) = (&group[a], &group[b]);
+                if (ea.3 - eb.3).abs() <= ea.4 + eb.4 {
+                    let (ra, rb) = (find(&mut parent, a), find(&mut parent, b));
+                    if ra != rb {
+                        parent[rb] = ra;
+                    }
+                }
+            }
+        }
+        comp_sdf.clear();
+        comp_sdf.resize(group.len(), f32::INFINITY);
+        for (i, e) in group.iter().enumerate() {
+            let r = find(&mut parent, i);
+            comp_sdf[r] = comp_sdf[r].min(e.2);
+        }
+        for &sd in comp_sdf.iter().filter(|v| v.is_finite()) {
+            let fill = (0.5 - sd).clamp(0.0, 1.0);
+            let ring = fill - (0.5 - (sd + w)).clamp(0.0, 1.0);
+            canvas.attenuate(x, y, style.fill, fill);
+            if ring > 0.0 {
+                canvas.attenuate(x, y, style.outline, ring);
+            }
+        }
+        start = end;
+    }
+}
+
+fn find(parent: &mut [usize], mut i: usize) -> usize {
+    while parent[i] != i {
+        parent[i] = parent[parent[i]];
+        i = parent[i];
+    }
+    i
+}
