@@ -389,3 +389,49 @@ fn gif_round_trips_frames() {
     let odd = Canvas::new(10, 10, Rgb::WHITE).unwrap();
     assert!(save_gif(&path, &[frames[0].clone(), odd], 100).is_err());
 }
+
+#[test]
+fn foreshortened_vessel_has_no_seam_marks() {
+    // A straight tube at 14.5° to the AP view direction: its 10 mm pieces overlap their
+    // neighbours in projection, and depth changes ~3.9 mm per radius across each seam.
+    let theta = 0.25f64.asin();
+    let dir = DVec3::new(theta.sin(), theta.cos(), 0.0);
+    let pts: Vec<DVec3> = (0..=60).map(|i| dir * i as f64).collect();
+    let b = Branch {
+        name: "tube".into(),
+        label: Label::new(Artery::Ica, Side::Right),
+        radii_mm: vec![1.0; pts.len()],
+        points_mm: pts.clone(),
+        segments: vec![],
+    };
+    let case = Case {
+        format_version: CASE_FORMAT_VERSION,
+        name: "tube".into(),
+        provenance: Provenance::default(),
+        tree: VesselTree {
+            branches: vec![b],
+            joints: vec![],
+        },
+        insertions: vec![],
+        targets: vec![],
+        wall_mesh: None,
+    };
+    let opts = RenderOptions {
+        projections: vec![Projection::anterior_posterior()],
+        width_px: 400,
+        ..lumen_only()
+    };
+    let fig = render_case(&case, &opts).unwrap();
+    let fill = opts.lumen.fill.r;
+    let pn = &fig.panels[0];
+    // Sample the projected centerline densely, away from the rounded ends.
+    for k in 20..=580 {
+        let p = dir * (k as f64 * 0.1);
+        let col = px(&fig.canvas, pn.to_px(p));
+        assert!(
+            (col.r - fill).abs() < 0.03,
+            "at {:.1} mm: {col:?}",
+            k as f64 * 0.1
+        );
+    }
+}

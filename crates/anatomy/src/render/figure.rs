@@ -116,8 +116,9 @@ pub fn render_case(case: &Case, opts: &RenderOptions) -> Result<Figure> {
     // Layout: one column per panel, a shared scale so sizes compare across views.
     let pw = (opts.width_px / n) as f64;
     let k = (pw / 800.0).clamp(0.6, 2.5);
-    let (title_px, panel_px, label_px) = (20.0 * k, 16.0 * k, 12.5 * k);
-    let small_px = 11.0 * k;
+    // Font sizes follow the panel width but never drop below legible sizes.
+    let (title_px, panel_px) = ((20.0 * k).max(15.0), (16.0 * k).max(12.0));
+    let (label_px, small_px) = ((12.5 * k).max(10.0), (11.0 * k).max(9.0));
     let gap = (6.0 * k).round();
     let header_h = if opts.annotations {
         (gap + title_px * 1.25 + small_px * 1.6 + gap).round()
@@ -287,14 +288,26 @@ pub fn render_case(case: &Case, opts: &RenderOptions) -> Result<Figure> {
             &title,
             &TextStyle::new(title_px, Rgb::BLACK),
         );
-        let mut legend = format!(
-            "blue: patient right · red: patient left · arrow: insertion (guide catheter tip) · \
-             circles: targets (numbered along the MCA) · parallel projection, {:.1} px/mm",
-            scale
-        );
-        if case.wall_mesh.is_some() {
-            legend.push_str(" · lumen drawn from centerlines");
-        }
+        let wall = if case.wall_mesh.is_some() {
+            " · lumen drawn from centerlines"
+        } else {
+            ""
+        };
+        let room = opts.width_px as f64 - 4.0 * gap;
+        let legend = [
+            format!(
+                "blue: patient right · red: patient left · arrow: insertion (guide catheter \
+                 tip) · circles: targets (numbered along the MCA) · parallel projection, \
+                 {scale:.1} px/mm{wall}"
+            ),
+            format!(
+                "blue: right · red: left · arrow: insertion · circles: targets · {scale:.1} px/mm"
+            ),
+            "blue: right · red: left".to_string(),
+        ]
+        .into_iter()
+        .find(|l| Canvas::text_size(l, small_px).0 <= room)
+        .unwrap_or_default();
         canvas.text(
             [gap * 2.0, gap + title_px * 1.25],
             &legend,

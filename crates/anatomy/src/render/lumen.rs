@@ -3,20 +3,24 @@
 //! and the far vessel's outline shows through the near one, as contrast does on X-ray.
 //!
 //! Vessels that merely *continue* into each other must not darken at the seam. Each branch
-//! is cut into pieces of about [`LumenStyle::piece_mm`]; at every pixel each piece knows
-//! the depth of its nearest centerline point and how far its tube extends along the ray
-//! there (radius / sin of the angle to the view direction, capped by the segment). Pieces
-//! whose depth intervals overlap on that ray are one body of contrast: they are united
-//! (minimum signed distance) before shading, so seams and bifurcations stay clean. Pieces
-//! apart in depth (left and right ICAs in the lateral view, the two limbs of a carotid
-//! siphon in AP) multiply, like stacked contrast.
+//! is cut into pieces of about [`LumenStyle::piece_mm`], and at a pixel two pieces are one
+//! body of contrast, united (minimum signed distance) before shading, when
+//! - their depth intervals on the pixel's ray overlap (each piece knows the depth of its
+//!   nearest centerline point and how far its tube extends along the ray there: radius /
+//!   sin of the angle to the view direction, capped by the segment), or
+//! - they meet there, i.e. they are consecutive pieces of a branch or a child and its host
+//!   at a joint, and the pixel lies within 2.5 radii of the seam's projection (this covers
+//!   seams where a vessel runs almost along the view and depths change fast).
+//!
+//! Pieces apart in depth (left and right ICAs in the lateral view, the two limbs of a
+//! carotid siphon in AP) multiply, like stacked contrast.
 
 use serde::{Deserialize, Serialize};
 
 use super::canvas::{Canvas, Rect, SdfLayer};
 use super::color::Rgb;
 use super::panel::Panel;
-use crate::tree::VesselTree;
+use crate::tree::{BranchEnd, VesselTree};
 
 /// How the lumen is shaded.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -61,9 +65,14 @@ pub fn draw_lumen(canvas: &mut Canvas, panel: &Panel, tree: &VesselTree, style: 
     let clip = canvas.clip().intersection(&panel.rect);
     let mut entries: Vec<(u32, u32, f32, f32, f32)> = Vec::new();
     let mut piece_id = 0u32;
+    // Piece of each segment, per branch; seam zones (centre px, radius px, the two pieces).
+    let mut seg_piece: Vec<Vec<u32>> = Vec::with_capacity(tree.branches.len());
+    let mut seams: Vec<([f64; 2], f64, [u32; 2])> = Vec::new();
     for b in &tree.branches {
         let n = b.points_mm.len().min(b.radii_mm.len());
+        let mut map = vec![0u32; n.saturating_sub(1)];
         if n < 2 {
+            seg_piece.push(map);
             continue;
         }
         let arc = b.arc_lengths_mm();
@@ -78,6 +87,13 @@ pub fn draw_lumen(canvas: &mut Canvas, panel: &Panel, tree: &VesselTree, style: 
             // Do not leave a stub shorter than half a piece at the end.
             if hi < n - 1 && arc[n - 1] - arc[hi] < 0.5 * piece_mm.max(4.0 * rmax) {
                 hi = n - 1;
+            }
+            for m in &mut map[lo..hi] {
+                *m = piece_id;
+            }
+            if lo > 0 {
+                let zone = 2.5 * b.radii_mm[lo] * s + 2.0;
+                seams.push((panel.to_px(b.points_mm[lo]), zone, [piece_id - 1, piece_id]));
             }
             let pts: Vec<[f64; 2]> = (lo..=hi).map(|i| panel.to_px(b.points_mm[i])).collect();
             let mut bb = Rect::from_xywh(pts[0][0], pts[0][1], 0.0, 0.0);
@@ -126,6 +142,33 @@ pub fn draw_lumen(canvas: &mut Canvas, panel: &Panel, tree: &VesselTree, style: 
             piece_id += 1;
             lo = hi;
         }
+        seg_piece.push(map);
+    }
+    // Joints: the child's end piece meets the host's piece(s) at the host point.
+    for j in &tree.joints {
+        let (Some(host), Some(child)) = (tree.branches.get(j.host), tree.branches.get(j.branch))
+        else {
+            continue;
+        };
+        let (hp, cp) = (&seg_piece[j.host], &seg_piece[j.branch]);
+        if j.host_point >= host.len() || hp.is_empty() || cp.is_empty() {
+            continue;
+        }
+        let (child_piece, child_r) = match j.end {
+            BranchEnd::Start => (cp[0], child.radii_mm[0]),
+            BranchEnd::End => (cp[cp.len() - 1], child.radii_mm[child.len() - 1]),
+        };
+        let zone = 2.5 * host.radii_mm[j.host_point].max(child_r) * s + 2.0;
+        let at = panel.to_px(host.points_mm[j.host_point]);
+        for seg in [j.host_point.checked_sub(1), Some(j.host_point)] {
+            if let Some(&host_piece) = seg.and_then(|k| hp.get(k)) {
+                seams.push((at, zone, [host_piece, child_piece]));
+            }
+        }
+    }
+    let mut piece_seams: Vec<Vec<u32>> = vec![Vec::new(); piece_id as usize];
+    for (k, (_, _, pair)) in seams.iter().enumerate() {
+        piece_seams[pair[0] as usize].push(k as u32);
     }
     entries.sort_unstable_by_key(|e| (e.0, e.1));
 
@@ -145,10 +188,20 @@ pub fn draw_lumen(canvas: &mut Canvas, panel: &Panel, tree: &VesselTree, style: 
         let (x, y) = ((pix as i64 % width) as i32, (pix as i64 / width) as i32);
         parent.clear();
         parent.extend(0..group.len());
+        let p = [x as f64 + 0.5, y as f64 + 0.5];
+        let meet = |pa: u32, pb: u32| {
+            let seam = |lo: u32, hi: u32| {
+                piece_seams[lo as usize].iter().any(|&k| {
+                    let (c, zone, pair) = &seams[k as usize];
+                    pair[1] == hi && (p[0] - c[0]).hypot(p[1] - c[1]) <= *zone
+                })
+            };
+            seam(pa, pb) || seam(pb, pa)
+        };
         for a in 0..group.len() {
             for b in a + 1..group.len() {
                 let (ea, eb) = (&group[a], &group[b]);
-                if (ea.3 - eb.3).abs() <= ea.4 + eb.4 {
+                if (ea.3 - eb.3).abs() <= ea.4 + eb.4 || meet(ea.1, eb.1) {
                     let (ra, rb) = (find(&mut parent, a), find(&mut parent, b));
                     if ra != rb {
                         parent[rb] = ra;
