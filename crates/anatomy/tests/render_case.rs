@@ -365,26 +365,42 @@ fn single_rotated_panel_renders() {
 
 #[test]
 fn gif_round_trips_frames() {
-    use image::AnimationDecoder;
     let mut frames = Vec::new();
     for k in 0..3 {
         let mut c = Canvas::new(60, 40, Rgb::WHITE).unwrap();
         c.disc([10.0 + 20.0 * k as f64, 20.0], 6.0, Rgb::BLACK);
+        c.disc([50.0, 5.0], 3.0, Rgb::LEFT_SIDE);
         frames.push(c);
     }
     let path = temp_path("frames.gif");
-    save_gif(&path, &frames, 100).unwrap();
-    let file = std::io::BufReader::new(std::fs::File::open(&path).unwrap());
-    let decoded = image::codecs::gif::GifDecoder::new(file)
-        .unwrap()
-        .into_frames()
-        .collect_frames()
+    save_gif(&path, &frames, 130).unwrap();
+    let mut opts = gif::DecodeOptions::new();
+    opts.set_color_output(gif::ColorOutput::RGBA);
+    let mut dec = opts
+        .read_info(std::io::BufReader::new(std::fs::File::open(&path).unwrap()))
         .unwrap();
+    let (w, h) = (dec.width() as usize, dec.height() as usize);
+    assert_eq!((w, h), (60, 40));
+    let mut decoded = Vec::new();
+    while let Some(f) = dec.read_next_frame().unwrap() {
+        assert_eq!(f.delay, 13);
+        decoded.push(f.buffer.to_vec());
+    }
     std::fs::remove_file(&path).ok();
     assert_eq!(decoded.len(), 3);
-    // The disc moved: frame 2 is dark at x = 50, frame 0 is not.
-    assert!(decoded[2].buffer().get_pixel(50, 20).0[0] < 60);
-    assert!(decoded[0].buffer().get_pixel(50, 20).0[0] > 200);
+    let at = |f: &Vec<u8>, x: usize, y: usize| {
+        [
+            f[4 * (y * w + x)],
+            f[4 * (y * w + x) + 1],
+            f[4 * (y * w + x) + 2],
+        ]
+    };
+    // The disc moved: frame 2 is black at x = 50, frame 0 is white there.
+    assert_eq!(at(&decoded[2], 50, 20), [0, 0, 0]);
+    assert_eq!(at(&decoded[0], 50, 20), [255, 255, 255]);
+    // The palette keeps the side colour recognisably red.
+    let red = at(&decoded[1], 50, 5);
+    assert!(red[0] > 150 && red[1] < 80 && red[2] < 80, "{red:?}");
     assert!(save_gif(&path, &[], 100).is_err());
     let odd = Canvas::new(10, 10, Rgb::WHITE).unwrap();
     assert!(save_gif(&path, &[frames[0].clone(), odd], 100).is_err());

@@ -905,10 +905,13 @@ fn layout(text: &str, size_px: f64) -> (Vec<ab_glyph::Glyph>, f64, f64, f64) {
     (glyphs, x as f64, sf.ascent() as f64, sf.descent() as f64)
 }
 
-/// Write `frames` as a looping animated GIF, each shown for `frame_delay_ms`. All frames
-/// must have the same size. Colours are quantised per frame (256 colours).
+/// Write `frames` as a looping animated GIF, each shown for `frame_delay_ms` (stored in
+/// GIF's 10 ms units). All frames must have the same size.
+///
+/// Colours map through one fixed 256-entry palette (64 greys and a 6×6×5 colour cube)
+/// with a lookup table, so encoding costs little more than the compression: these
+/// pictures are mostly grey, and per-frame palette training (NeuQuant) was ~10× slower.
 pub fn save_gif(path: impl AsRef<Path>, frames: &[Canvas], frame_delay_ms: u32) -> Result<()> {
-    use image::codecs::gif::{GifEncoder, Repeat};
     let path = path.as_ref();
     let Some(first) = frames.first() else {
         return Err(AnatomyError::Param {
@@ -928,17 +931,64 @@ pub fn save_gif(path: impl AsRef<Path>, frames: &[Canvas], frame_delay_ms: u32) 
             ),
         });
     }
+    let (palette, lut) = gif_palette();
+    let gif_err = |e: gif::EncodingError| match e {
+        gif::EncodingError::Io(io) => AnatomyError::io(path, io),
+        other => AnatomyError::io(path, std::io::Error::other(other.to_string())),
+    };
     let file = std::fs::File::create(path).map_err(|e| AnatomyError::io(path, e))?;
-    let mut enc = GifEncoder::new_with_speed(std::io::BufWriter::new(file), 10);
-    enc.set_repeat(Repeat::Infinite)
-        .map_err(|e| AnatomyError::io(path, image_io_error(e)))?;
-    let delay = image::Delay::from_numer_denom_ms(frame_delay_ms, 1);
+    let (w, h) = (first.width as u16, first.height as u16);
+    let mut enc =
+        gif::Encoder::new(std::io::BufWriter::new(file), w, h, palette).map_err(gif_err)?;
+    enc.set_repeat(gif::Repeat::Infinite).map_err(gif_err)?;
+    let delay_cs = ((frame_delay_ms as f64 / 10.0).round() as u64).min(u16::MAX as u64) as u16;
     for f in frames {
-        let rgba = image::DynamicImage::ImageRgb8(f.to_rgb_image()).into_rgba8();
-        enc.encode_frame(image::Frame::from_parts(rgba, 0, 0, delay))
-            .map_err(|e| AnatomyError::io(path, image_io_error(e)))?;
+        let idx: Vec<u8> =
+            f.px.iter()
+                .map(|p| {
+                    let [r, g, b] = Rgb::new(p[0], p[1], p[2]).to_u8();
+                    lut[((r as usize >> 3) << 11) | ((g as usize >> 2) << 5) | (b as usize >> 3)]
+                })
+                .collect();
+        let mut frame = gif::Frame::from_indexed_pixels(w, h, idx, None);
+        frame.delay = delay_cs;
+        enc.write_frame(&frame).map_err(gif_err)?;
     }
     Ok(())
+}
+
+/// The fixed GIF palette (RGB triples) and a 5-6-5-bit colour → palette index table.
+fn gif_palette() -> &'static (Vec<u8>, Vec<u8>) {
+    static PALETTE: OnceLock<(Vec<u8>, Vec<u8>)> = OnceLock::new();
+    PALETTE.get_or_init(|| {
+        let mut pal: Vec<[u8; 3]> = (0..64u32).map(|i| [(i * 255 / 63) as u8; 3]).collect();
+        for r in 0..6u32 {
+            for g in 0..6u32 {
+                for b in 0..5u32 {
+                    pal.push([(r * 51) as u8, (g * 51) as u8, (b * 255 / 4) as u8]);
+                }
+            }
+        }
+        pal.resize(256, [0; 3]);
+        let mut lut = vec![0u8; 1 << 16];
+        for (key, slot) in lut.iter_mut().enumerate() {
+            // Bin representatives spread over 0–255, so black and white map exactly.
+            let r = (((key >> 11) & 31) * 255 / 31) as i32;
+            let g = (((key >> 5) & 63) * 255 / 63) as i32;
+            let b = ((key & 31) * 255 / 31) as i32;
+            let mut best = (i32::MAX, 0u8);
+            for (i, c) in pal.iter().enumerate().take(244) {
+                let (dr, dg, db) = (r - c[0] as i32, g - c[1] as i32, b - c[2] as i32);
+                // Weights ≈ perceived brightness contribution.
+                let d = 3 * dr * dr + 6 * dg * dg + db * db;
+                if d < best.0 {
+                    best = (d, i as u8);
+                }
+            }
+            *slot = best.1;
+        }
+        (pal.concat(), lut)
+    })
 }
 
 #[cfg(test)]

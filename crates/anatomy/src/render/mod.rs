@@ -14,6 +14,12 @@
 //! - [`draw_lumen`]: the vessel tree as an angiogram-like projection ([`LumenStyle`]).
 //! - [`render_case`]: the whole two-panel case picture ([`RenderOptions`] → [`Figure`]).
 //!
+//! **Frames and trajectories.** Render the case once (say with `branch_labels: false` and
+//! one projection), then for each frame clone `figure.canvas` and draw on it through
+//! `figure.panels[i]`: [`draw_polyline_mm`] for device shapes, [`draw_trajectory_mm`] for a
+//! tip path coloured by force, [`draw_colorbar`] into `figure.footers[i]`; write frames
+//! with [`save_gif`]. Frames about 800 px wide keep GIF encoding quick.
+//!
 //! ```
 //! use anatomy::render::{Canvas, Colormap, Panel, Projection, Rect, Rgb, draw_polyline_mm};
 //! use glam::DVec3;
@@ -43,6 +49,7 @@ pub use figure::{
 };
 pub use lumen::{draw_lumen, LumenStyle};
 pub use panel::{
-    draw_colorbar, draw_polyline_mm, draw_scale_bar, nice_floor, projected_bounds, Panel,
+    draw_colorbar, draw_polyline_mm, draw_scale_bar, draw_trajectory_mm, nice_floor,
+    projected_bounds, Panel,
 };
 pub use projection::Projection;

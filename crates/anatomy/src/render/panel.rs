@@ -116,6 +116,23 @@ pub fn draw_polyline_mm(
     canvas.polyline_gradient(&pts, colours, width_px);
 }
 
+/// A 3D polyline (mm) coloured by a value per vertex through `cmap` on `[min, max]`: a
+/// tip trajectory coloured by tip force, say. Pair it with [`draw_colorbar`].
+#[allow(clippy::too_many_arguments)]
+pub fn draw_trajectory_mm(
+    canvas: &mut Canvas,
+    panel: &Panel,
+    points_mm: &[DVec3],
+    values: &[f64],
+    cmap: Colormap,
+    min: f64,
+    max: f64,
+    width_px: f64,
+) {
+    let colours: Vec<Rgb> = values.iter().map(|v| cmap.map(*v, min, max)).collect();
+    draw_polyline_mm(canvas, panel, points_mm, &colours, width_px);
+}
+
 /// A "nice" round number near `x` > 0: 1, 2 or 5 × 10^k, not above `x`.
 pub fn nice_floor(x: f64) -> f64 {
     if !(x > 0.0 && x.is_finite()) {
@@ -243,6 +260,58 @@ mod tests {
         assert_eq!(nice_floor(10.0), 10.0);
         assert_eq!(nice_floor(0.3), 0.2);
         assert_eq!(nice_floor(1.9), 1.0);
+    }
+
+    #[test]
+    fn colorbar_runs_from_min_colour_to_max_colour() {
+        let mut c = Canvas::new(300, 60, Rgb::WHITE).unwrap();
+        let rect = Rect::from_xywh(100.0, 10.0, 150.0, 12.0);
+        let st = TextStyle::new(10.0, Rgb::BLACK);
+        draw_colorbar(
+            &mut c,
+            rect,
+            Colormap::GreenRed,
+            0.0,
+            1.0,
+            "tip force (N)",
+            &st,
+        );
+        let lo = c.pixel(102, 16).unwrap();
+        let hi = c.pixel(247, 16).unwrap();
+        let (want_lo, want_hi) = (Colormap::GreenRed.at(0.0), Colormap::GreenRed.at(1.0));
+        assert!((lo.g - want_lo.g).abs() < 0.03 && (lo.r - want_lo.r).abs() < 0.03);
+        assert!((hi.r - want_hi.r).abs() < 0.03 && (hi.g - want_hi.g).abs() < 0.03);
+        // The title sits left of the bar, tick labels below it.
+        assert!(c.darkness(Rect::from_xywh(0.0, 10.0, 98.0, 12.0)) > 0.01);
+        assert!(c.darkness(Rect::from_xywh(95.0, 25.0, 160.0, 14.0)) > 0.01);
+    }
+
+    #[test]
+    fn trajectory_colours_follow_values() {
+        let mut c = Canvas::new(120, 40, Rgb::WHITE).unwrap();
+        let p = Panel::fit(
+            Projection::anterior_posterior(),
+            [0.0, -5.0],
+            [30.0, 5.0],
+            Rect::from_xywh(0.0, 0.0, 120.0, 40.0),
+        );
+        let pts = [DVec3::new(2.0, 0.0, 0.0), DVec3::new(28.0, 0.0, 0.0)];
+        draw_trajectory_mm(
+            &mut c,
+            &p,
+            &pts,
+            &[0.0, 0.85],
+            Colormap::GreenRed,
+            0.0,
+            0.85,
+            4.0,
+        );
+        let a = p.to_px(pts[0]);
+        let b = p.to_px(pts[1]);
+        let ca = c.pixel(a[0] as u32, a[1] as u32).unwrap();
+        let cb = c.pixel(b[0] as u32, b[1] as u32).unwrap();
+        assert!(ca.g > ca.r, "low force is green: {ca:?}");
+        assert!(cb.r > cb.g, "high force is red: {cb:?}");
     }
 
     #[test]
