@@ -26,7 +26,10 @@ fn font() -> &'static FontRef<'static> {
 }
 
 /// Largest accepted canvas side, px.
-pub const MAX_CANVAS_PX: u32 = 16384;
+pub const MAX_CANVAS_PX: u32 = 8192;
+
+/// Largest accepted canvas area, px (40 Mpx ≈ 480 MB of working buffer).
+pub const MAX_CANVAS_AREA_PX: u64 = 40_000_000;
 
 /// An axis-aligned rectangle in pixel coordinates (x right, y down), `x0 ≤ x1`, `y0 ≤ y1`.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -399,7 +402,7 @@ pub struct Canvas {
 
 impl Canvas {
     /// A canvas of `width_px × height_px` filled with `background`. Sides must be
-    /// 1..=[`MAX_CANVAS_PX`].
+    /// 1..=[`MAX_CANVAS_PX`] and the area at most [`MAX_CANVAS_AREA_PX`].
     pub fn new(width_px: u32, height_px: u32, background: Rgb) -> Result<Canvas> {
         for (name, v) in [("width_px", width_px), ("height_px", height_px)] {
             if v == 0 || v > MAX_CANVAS_PX {
@@ -408,6 +411,15 @@ impl Canvas {
                     message: format!("canvas side must be 1..={MAX_CANVAS_PX} px, got {v}"),
                 });
             }
+        }
+        if width_px as u64 * height_px as u64 > MAX_CANVAS_AREA_PX {
+            return Err(AnatomyError::Param {
+                name: "height_px",
+                message: format!(
+                    "canvas {width_px}×{height_px} px exceeds {MAX_CANVAS_AREA_PX} px; \
+                     use a smaller width"
+                ),
+            });
         }
         Ok(Canvas {
             width: width_px,
@@ -1062,5 +1074,6 @@ mod tests {
     fn bad_sizes_are_errors() {
         assert!(Canvas::new(0, 10, Rgb::WHITE).is_err());
         assert!(Canvas::new(10, MAX_CANVAS_PX + 1, Rgb::WHITE).is_err());
+        assert!(Canvas::new(MAX_CANVAS_PX, MAX_CANVAS_PX, Rgb::WHITE).is_err());
     }
 }

@@ -41,7 +41,7 @@ mod lumen;
 mod panel;
 mod projection;
 
-pub use canvas::{save_gif, Anchor, Canvas, Rect, TextStyle, MAX_CANVAS_PX};
+pub use canvas::{save_gif, Anchor, Canvas, Rect, TextStyle, MAX_CANVAS_AREA_PX, MAX_CANVAS_PX};
 pub use color::{Colormap, Rgb};
 pub use figure::{
     branch_midpoint_mm, draw_branch_labels, draw_insertion, draw_target_numbers, draw_targets,
