@@ -33,6 +33,15 @@ pub use case::{
     INSERTION_ARC_MM, TARGETS_PER_SIDE,
 };
 pub use error::{AnatomyError, Result};
+pub use io::{
+    assemble, build_case, check_manifold, curve_files, curve_format, enclosed_volume_mm3,
+    import_folder, lumen_surface, parse_label, read_csv_curve, read_curves, read_mesh,
+    read_mesh_report, read_slicer_curve, read_vtp_centerlines, tree_surface, weld_vertices,
+    write_csv_curves, write_mesh, write_obj, write_slicer_curve, write_stl, write_tree_csv,
+    write_vtp_centerlines, BranchSelector, Curve, CurveFormat, CurveSpec, EdgeStats, ImportReport,
+    ImportSpec, InsertionSpec, JoinKind, JoinRecord, ManifoldError, MeshReport, TargetSpec,
+    TreeTubes, Unjoined,
+};
 pub use lumen::{Lumen, WallSample};
 pub use mesh::TriMesh;
 pub use tree::{
