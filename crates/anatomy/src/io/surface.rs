@@ -59,6 +59,8 @@ struct Grid {
     h: f64,
     /// Cells per axis (a multiple of BLOCK).
     n: [usize; 3],
+    /// Cells per axis that the padded box needs; grid points beyond count as outside.
+    limit: [usize; 3],
     blocks: [usize; 3],
 }
 
@@ -71,7 +73,7 @@ impl Grid {
         i[0] as u64 + nx * (i[1] as u64 + ny * i[2] as u64)
     }
     fn on_boundary(&self, i: [usize; 3]) -> bool {
-        (0..3).any(|a| i[a] == 0 || i[a] == self.n[a])
+        (0..3).any(|a| i[a] == 0 || i[a] >= self.limit[a])
     }
 }
 
@@ -268,6 +270,7 @@ pub fn lumen_surface(
     let origin = lo - DVec3::splat(h);
     let span = (hi - lo) + DVec3::splat(2.0 * h);
     let mut n = [0usize; 3];
+    let mut limit = [0usize; 3];
     let mut blocks = [0usize; 3];
     for a in 0..3 {
         let cells = (span[a] / h).ceil().max(1.0);
@@ -280,6 +283,7 @@ pub fn lumen_surface(
                 ),
             });
         }
+        limit[a] = cells as usize;
         blocks[a] = (cells as usize).div_ceil(BLOCK);
         n[a] = blocks[a] * BLOCK;
     }
@@ -287,6 +291,7 @@ pub fn lumen_surface(
         origin,
         h,
         n,
+        limit,
         blocks,
     };
     let half_diag = 0.5 * (BLOCK as f64) * h * 3f64.sqrt();
@@ -312,7 +317,7 @@ pub fn lumen_surface(
                     bz * BLOCK + BLOCK / 2,
                 ]);
                 let d = lumen.wall(centre).signed_distance_mm;
-                let border = (0..3).any(|a| b[a] == 0 || b[a] + 1 == nb[a]);
+                let border = (0..3).any(|a| b[a] == 0 || (b[a] + 1) * BLOCK >= limit[a]);
                 let active = if !d.is_finite() {
                     false
                 } else if border {
