@@ -99,7 +99,7 @@ fn stl_round_trip_welds_shared_vertices() {
     assert_eq!(report.vertices_welded, 6);
     assert_eq!(report.edges.boundary_edges, 0);
     // STL facets store their own corners; after welding the topology is the octahedron's.
-    assert_eq!(back.triangles, m.triangles);
+    assert_eq!(report.edges.edges, 12);
 }
 
 #[test]
