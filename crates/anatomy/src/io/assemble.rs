@@ -215,6 +215,7 @@ pub fn assemble(curves: Vec<Curve>, spec: &ImportSpec) -> Result<(VesselTree, Im
     apply_labels(&mut pieces, spec, &mut report)?;
     let roots = keep_connected(&mut pieces, &mut joints, spec, &mut report)?;
     orient(&mut pieces, &mut joints, &roots);
+    rehost_at_junctions(&mut joints);
     merge_same_label(&mut pieces, &mut joints);
     let tree = build_tree(&pieces, &joints, &roots, &mut report);
     tree.validate()?;
@@ -755,6 +756,32 @@ fn orient(pieces: &mut [Piece], joints: &mut [J], roots: &[usize]) {
                     j2.host = u;
                 }
             }
+        }
+    }
+}
+
+/// After orienting: a joint at a child's first point is really at its parent's junction
+/// (a split may have left it on the wrong side of the cut); move it to the parent.
+fn rehost_at_junctions(joints: &mut [J]) {
+    for _ in 0..joints.len() {
+        let mut changed = false;
+        for k in 0..joints.len() {
+            let j = joints[k];
+            if j.host_point != 0 {
+                continue;
+            }
+            let parent = joints
+                .iter()
+                .find(|p| p.child == j.host && p.end == BranchEnd::Start && p.host != j.child)
+                .copied();
+            if let Some(p) = parent {
+                joints[k].host = p.host;
+                joints[k].host_point = p.host_point;
+                changed = true;
+            }
+        }
+        if !changed {
+            break;
         }
     }
 }
