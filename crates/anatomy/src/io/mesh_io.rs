@@ -312,7 +312,10 @@ pub fn read_mesh_report(path: &Path) -> Result<(TriMesh, MeshReport)> {
         AnatomyError::format(
             path,
             format!("edge ({}, {})", e.edge[0], e.edge[1]),
-            e.to_string(),
+            format!(
+                "at ({:.3}, {:.3}, {:.3}) mm: {}",
+                e.at_mm.x, e.at_mm.y, e.at_mm.z, e.message
+            ),
         )
     })?;
     let report = MeshReport {
