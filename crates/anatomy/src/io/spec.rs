@@ -166,6 +166,14 @@ impl CurveSpec {
 /// Side: `R`, `L`, `right`, `left` (any case), optional. Artery (any case): ICA, M1, M2,
 /// A1, A2, AComm (ACoA), PComm (PCoA), OphA (ophthalmic), AChA (anterior choroidal), PCA,
 /// other (or `?`).
+///
+/// ```
+/// use anatomy::{parse_label, Artery, Side};
+/// let l = parse_label("left M1").unwrap();
+/// assert_eq!((l.artery, l.side), (Artery::M1, Some(Side::Left)));
+/// assert_eq!(parse_label("AComm").unwrap().side, None);
+/// assert!(parse_label("R ICB").is_err());
+/// ```
 pub fn parse_label(text: &str) -> std::result::Result<Label, String> {
     let mut words: Vec<&str> = text.split_whitespace().collect();
     let side = match words.first().map(|w| w.to_ascii_lowercase()) {
