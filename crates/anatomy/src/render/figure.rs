@@ -505,7 +505,7 @@ pub fn draw_branch_labels(
     for bi in order {
         let b = &tree.branches[bi];
         let len = b.length_mm();
-        let text: String = b.name.chars().take(16).collect();
+        let text = short_name(&b.name);
         let st = TextStyle {
             colour: darker(Rgb::for_side(b.label.side)),
             ..*style
@@ -537,6 +537,19 @@ pub fn draw_branch_labels(
     }
 }
 
+/// A label of at most 16 characters: long names keep their start and their end (imported
+/// curves often differ only in a suffix such as "#3").
+fn short_name(name: &str) -> String {
+    let chars: Vec<char> = name.chars().collect();
+    if chars.len() <= 16 {
+        return name.to_string();
+    }
+    let mut s: String = chars[..8].iter().collect();
+    s.push('…');
+    s.extend(&chars[chars.len() - 7..]);
+    s
+}
+
 fn darker(c: Rgb) -> Rgb {
     c.lerp(Rgb::BLACK, 0.2)
 }
@@ -545,4 +558,16 @@ fn darker(c: Rgb) -> Rgb {
 pub fn branch_midpoint_mm(tree: &VesselTree, branch: usize) -> Option<DVec3> {
     let b = tree.branches.get(branch)?;
     Some(b.sample(0.5 * b.length_mm()).0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn short_names_keep_both_ends() {
+        assert_eq!(short_name("R ICA"), "R ICA");
+        assert_eq!(short_name("vmtk_centerlines_ascii#0"), "vmtk_cen…ascii#0");
+        assert_eq!(short_name("vmtk_centerlines_ascii#0").chars().count(), 16);
+    }
 }
