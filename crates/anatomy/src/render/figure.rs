@@ -185,7 +185,7 @@ pub fn render_case(case: &Case, opts: &RenderOptions) -> Result<Figure> {
             for ins in &case.insertions {
                 draw_insertion(&mut canvas, panel, ins);
             }
-            draw_targets(&mut canvas, panel, &case.targets, &case.tree);
+            draw_targets(&mut canvas, panel, &case.targets);
         }
         if opts.branch_labels {
             draw_branch_labels(&mut canvas, panel, &case.tree, &text(label_px, Rgb::BLACK));
@@ -394,7 +394,7 @@ pub fn draw_insertion(canvas: &mut Canvas, panel: &Panel, ins: &Insertion) {
 }
 
 /// Target rings (side colour), each reserved against labels.
-pub fn draw_targets(canvas: &mut Canvas, panel: &Panel, targets: &[Target], _tree: &VesselTree) {
+pub fn draw_targets(canvas: &mut Canvas, panel: &Panel, targets: &[Target]) {
     let k = (panel.rect.width() / 780.0).clamp(0.6, 2.5);
     let r = (3.0 * k).max(0.5 * panel.px_per_mm);
     for t in targets {
