@@ -6,13 +6,14 @@ use std::path::PathBuf;
 #[derive(Debug, thiserror::Error)]
 pub enum AnatomyError {
     /// A file could not be read or written.
-    #[error("{path}: {source}")]
+    // The OS error is part of the message (not a `source`), so that printing the error
+    // chain does not say it twice.
+    #[error("{path}: {os_error}")]
     Io {
         /// The file.
         path: PathBuf,
         /// What the OS said.
-        #[source]
-        source: std::io::Error,
+        os_error: std::io::Error,
     },
     /// A file was read but its content is wrong; `location` names the line, field or element.
     #[error("{path}: {location}: {message}")]
@@ -65,7 +66,7 @@ impl AnatomyError {
     pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
         AnatomyError::Io {
             path: path.into(),
-            source,
+            os_error: source,
         }
     }
 }
