@@ -1,2 +1,42 @@
-//! Device mechanics for endonav (to be written: see issue 3).
+//! Device mechanics for endonav: a micro-guidewire inside a micro-catheter, pushed and
+//! rotated at their bases through rigid vessels, with wall contact, Coulomb friction and
+//! the guidewire tip force in newtons.
+//!
+//! **Model.** Both devices form one composite elastic rod along one arc length from the
+//! insertion point (BeamAdapter's coaxial scheme): shared nodes, summed stiffness where the
+//! catheter covers the wire, rest curvature blended by stiffness. The rod is clamped to
+//! the insertion direction at the guide catheter tip and only the inserted length is
+//! simulated. Bending uses discrete curvature in a parallel-transport frame from the base;
+//! a device's rotation turns its rest shape about the tangent (1:1 transmission). Stretch
+//! uses the devices' real axial stiffness (effectively inextensible).
+//!
+//! **Solver.** Quasi-static: each substep is a few Newton iterations on the rod's energy
+//! with a banded (O(n)) factorisation, hard unilateral wall contact by projection with
+//! multipliers read off as forces (N), and Coulomb friction by return mapping onto the
+//! friction cone. See [`Sim`] for the step, [`SimParams`] for every setting.
+//!
+//! **Units.** Millimetres, seconds, radians and newtons at every boundary (and inside:
+//! E in N/mm² = MPa, E·I in N·mm²). The lumen is seen only through [`anatomy::Lumen`]
+//! (signed distance, outward normal), so [`tube`] provides analytic tubes for tests.
+//!
+//! **Determinism.** A step is a pure function of the state, the action and the lumen:
+//! same inputs, same outputs, bit for bit (only [`StageTimings`] varies).
 #![warn(missing_docs)]
+// The numeric kernels index several parallel arrays by node; index loops read better there.
+#![allow(clippy::needless_range_loop)]
+
+mod band;
+mod contact;
+mod error;
+mod output;
+mod params;
+mod rod;
+mod sim;
+mod solver;
+pub mod tube;
+
+pub use error::SimError;
+pub use output::{StageTimings, StepOutput, StepStats};
+pub use params::{DeviceParams, MeshParams, SimParams, SolverParams, TipShape};
+pub use rod::{Device, Loads};
+pub use sim::{Action, DeviceAction, Insertion, RelaxStats, Sim};

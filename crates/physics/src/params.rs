@@ -1,0 +1,451 @@
+//! Parameters of the devices and of the simulator, with units and defaults.
+//!
+//! **Why one place.** Every number that shapes the mechanics (device sizes and moduli,
+//! friction, mesh spacing, solver steps) lives here, documented with its unit and default,
+//! so a run can be reproduced from its serialised [`SimParams`]. Derived quantities (E·I,
+//! G·J, E·A) are methods, never stored twice.
+//!
+//! **Internal units.** The simulator works in millimetres and newtons throughout, so
+//! Young's moduli are in N/mm² (= MPa), bending stiffness E·I in N·mm², axial stiffness
+//! E·A in N, and forces in N. No conversion happens at the boundary except that device
+//! rotation speeds are given in rad/s and positions in mm, as everywhere in endonav.
+//! (Beware: 1 N·m² = 10⁶ N·mm², so the guidewire's E·I ≈ 3.4·10⁻⁸ N·m² is 0.034 N·mm².)
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::SimError;
+
+/// The pre-shaped distal tip of a device: a planar circular arc of `radius_mm` turning
+/// through `angle_rad`, ending at the device's distal end, after a straight shaft.
+///
+/// An angle of 0 means a straight tip. The arc lies in the device's bending plane, which
+/// turns with the device's rotation (see [`crate::Sim::base_frame`]).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TipShape {
+    /// Radius of the tip arc, mm (> 0). Guidewire default 3.0 mm.
+    pub radius_mm: f64,
+    /// Angle through which the tip arc turns, rad (0 = straight, at most π). Guidewire
+    /// default π/3 (60°).
+    pub angle_rad: f64,
+}
+
+impl TipShape {
+    /// A straight tip (no pre-shape).
+    pub const STRAIGHT: TipShape = TipShape {
+        radius_mm: 1.0,
+        angle_rad: 0.0,
+    };
+
+    /// Arc length of the shaped part, mm (0 for a straight tip).
+    pub fn arc_length_mm(&self) -> f64 {
+        if self.angle_rad > 0.0 {
+            self.radius_mm * self.angle_rad
+        } else {
+            0.0
+        }
+    }
+}
+
+/// One device (micro-guidewire or micro-catheter) as an elastic tube or wire.
+///
+/// There is no `Default`: the two presets are [`DeviceParams::synchro14`] (guidewire) and
+/// [`DeviceParams::echelon10`] (catheter). When a device section is given in a config
+/// file, all of its fields must be given.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DeviceParams {
+    /// Outer diameter, mm. Synchro 14: 0.356 mm (0.014 in); Echelon 10: 0.57 mm (1.7 F).
+    pub outer_diameter_mm: f64,
+    /// Inner diameter (lumen), mm; 0 for a solid wire. Synchro 14: 0; Echelon 10: 0.43 mm.
+    pub inner_diameter_mm: f64,
+    /// Effective Young's modulus, MPa (= N/mm²). Synchro 14: 43 MPa; Echelon 10: 47 MPa
+    /// (the paper's tensile-test values).
+    pub young_modulus_mpa: f64,
+    /// Poisson's ratio (for the shear modulus G = E / (2(1 + ν))). Both presets: 0.49.
+    pub poisson_ratio: f64,
+    /// Longest length that can be inserted beyond the guide catheter tip, mm. Both
+    /// presets: 300 mm (the insertion point to the distal MCA is ≈ 150–200 mm).
+    pub length_mm: f64,
+    /// Pre-shaped distal tip. Synchro 14 preset: radius 3 mm, angle 60° (a typical
+    /// hand-shaped neuro micro-guidewire curve: its 1.5 mm lateral reach fits the 2–2.5 mm
+    /// ICA/M1 lumen radius and can point into a branch); Echelon 10 preset: straight.
+    pub tip: TipShape,
+}
+
+impl DeviceParams {
+    /// Micro-guidewire like Stryker Synchro 14: solid 0.356 mm, E = 43 MPa, 60° tip of
+    /// radius 3 mm.
+    pub fn synchro14() -> Self {
+        DeviceParams {
+            outer_diameter_mm: 0.356,
+            inner_diameter_mm: 0.0,
+            young_modulus_mpa: 43.0,
+            poisson_ratio: 0.49,
+            length_mm: 300.0,
+            tip: TipShape {
+                radius_mm: 3.0,
+                angle_rad: std::f64::consts::FRAC_PI_3,
+            },
+        }
+    }
+
+    /// Micro-catheter like Medtronic Echelon 10: 0.57 mm outer, 0.43 mm inner, E = 47 MPa,
+    /// straight tip.
+    pub fn echelon10() -> Self {
+        DeviceParams {
+            outer_diameter_mm: 0.57,
+            inner_diameter_mm: 0.43,
+            young_modulus_mpa: 47.0,
+            poisson_ratio: 0.49,
+            length_mm: 300.0,
+            tip: TipShape::STRAIGHT,
+        }
+    }
+
+    /// Outer radius, mm: the contact radius against the vessel wall.
+    pub fn outer_radius_mm(&self) -> f64 {
+        0.5 * self.outer_diameter_mm
+    }
+
+    /// Cross-section area, mm².
+    pub fn area_mm2(&self) -> f64 {
+        let (ro, ri) = (0.5 * self.outer_diameter_mm, 0.5 * self.inner_diameter_mm);
+        std::f64::consts::PI * (ro * ro - ri * ri)
+    }
+
+    /// Second moment of area I = π(r⁴ − r_in⁴)/4, mm⁴.
+    pub fn second_moment_mm4(&self) -> f64 {
+        let (ro, ri) = (0.5 * self.outer_diameter_mm, 0.5 * self.inner_diameter_mm);
+        0.25 * std::f64::consts::PI * (ro.powi(4) - ri.powi(4))
+    }
+
+    /// Bending stiffness E·I, N·mm² (Synchro 14 ≈ 0.034, Echelon 10 ≈ 0.165).
+    pub fn bending_stiffness_n_mm2(&self) -> f64 {
+        self.young_modulus_mpa * self.second_moment_mm4()
+    }
+
+    /// Shear modulus G = E / (2(1 + ν)), MPa.
+    pub fn shear_modulus_mpa(&self) -> f64 {
+        self.young_modulus_mpa / (2.0 * (1.0 + self.poisson_ratio))
+    }
+
+    /// Torsional stiffness G·J with J = 2I, N·mm². Reported for reference: rotation is
+    /// transmitted 1:1 (torsionally rigid devices), so it does not enter the mechanics.
+    pub fn torsional_stiffness_n_mm2(&self) -> f64 {
+        self.shear_modulus_mpa() * 2.0 * self.second_moment_mm4()
+    }
+
+    /// Axial stiffness E·A, N (Synchro 14 ≈ 4.3 N): large against the mN forces here, so
+    /// the devices are effectively inextensible (strain ≈ 10⁻⁴ per mN).
+    pub fn axial_stiffness_n(&self) -> f64 {
+        self.young_modulus_mpa * self.area_mm2()
+    }
+
+    /// Check that every field is finite and in range; `which` names the device in errors.
+    pub fn validate(&self, which: &str) -> Result<(), SimError> {
+        let bad = |field: &str, reason: &str| {
+            Err(SimError::InvalidParams(format!(
+                "{which}.{field}: {reason}"
+            )))
+        };
+        let finite = [
+            self.outer_diameter_mm,
+            self.inner_diameter_mm,
+            self.young_modulus_mpa,
+            self.poisson_ratio,
+            self.length_mm,
+            self.tip.radius_mm,
+            self.tip.angle_rad,
+        ];
+        if finite.iter().any(|v| !v.is_finite()) {
+            return bad("*", "all values must be finite");
+        }
+        if self.outer_diameter_mm <= 0.0 {
+            return bad("outer_diameter_mm", "must be > 0");
+        }
+        if self.inner_diameter_mm < 0.0 || self.inner_diameter_mm >= self.outer_diameter_mm {
+            return bad("inner_diameter_mm", "must be in [0, outer_diameter_mm)");
+        }
+        if self.young_modulus_mpa <= 0.0 {
+            return bad("young_modulus_mpa", "must be > 0");
+        }
+        if !(-1.0..0.5).contains(&self.poisson_ratio) {
+            return bad("poisson_ratio", "must be in [-1, 0.5)");
+        }
+        if self.length_mm <= 0.0 {
+            return bad("length_mm", "must be > 0");
+        }
+        if self.tip.angle_rad < 0.0 || self.tip.angle_rad > std::f64::consts::PI {
+            return bad("tip.angle_rad", "must be in [0, π]");
+        }
+        if self.tip.angle_rad > 0.0 && self.tip.radius_mm <= 0.0 {
+            return bad("tip.radius_mm", "must be > 0 for a shaped tip");
+        }
+        if self.tip.arc_length_mm() > self.length_mm {
+            return bad("tip", "arc is longer than the device");
+        }
+        Ok(())
+    }
+}
+
+/// How the inserted composite rod is cut into nodes along its arc length.
+///
+/// A fine zone of `tip_zone_mm` follows the distal end of the composite (the leading
+/// device's tip) with nodes every `tip_spacing_mm`, so the shaped tip and the tip contact
+/// are resolved wherever the tip goes; behind it, shaft nodes sit on a fixed grid every
+/// `shaft_spacing_mm` from the insertion point, so they do not move along the rod as the
+/// devices advance (no re-interpolation, no numerical smoothing there).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct MeshParams {
+    /// Node spacing in the distal zone, mm. Default 0.5 mm.
+    pub tip_spacing_mm: f64,
+    /// Length of the distal fine zone, mm. Default 20 mm.
+    pub tip_zone_mm: f64,
+    /// Node spacing along the shaft, mm. Default 2.0 mm. (The chord of a 2 mm segment
+    /// in a bend of radius 5 mm strays 0.1 mm from the arc.)
+    pub shaft_spacing_mm: f64,
+}
+
+impl Default for MeshParams {
+    fn default() -> Self {
+        MeshParams {
+            tip_spacing_mm: 0.5,
+            tip_zone_mm: 20.0,
+            shaft_spacing_mm: 2.0,
+        }
+    }
+}
+
+/// Settings of the quasi-static solver (see [`crate::Sim`] for the formulation).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SolverParams {
+    /// Solver substeps per control step. Default 4 (1/30 s each, at most 1.33 mm of travel
+    /// per substep at 40 mm/s).
+    pub substeps: u32,
+    /// Most Newton iterations per substep (fewer when converged earlier). Default 3.
+    /// An unconverged substep carries its state into the next one, like one implicit
+    /// step of a heavily damped dynamics.
+    pub iterations: u32,
+    /// Extra iterations allowed when a substep ends with a node deeper in the wall than
+    /// `max_penetration_mm`; if that does not cure it the step fails with
+    /// [`SimError::NotConverged`]. Default 30.
+    pub recovery_iterations: u32,
+    /// A substep has converged when the largest unbalanced nodal force is below this, N.
+    /// Default 1e-7 N (forces here are 10⁻⁵–10⁻² N).
+    pub tolerance_n: f64,
+    /// Proximal (viscous) regularisation added to the stiffness diagonal, N/mm. It
+    /// vanishes at convergence, so it changes no equilibrium. Default 1e-5 N/mm.
+    pub damping_n_per_mm: f64,
+    /// Largest node displacement per Newton iteration, mm (the whole step is scaled
+    /// down to respect it). Default 0.5 mm.
+    pub max_step_mm: f64,
+    /// Stiffness of the stick (static friction) constraint, N/mm: tangential forces
+    /// below μ·λ_n hold a node with this compliance. Default 10 N/mm (≈ the axial
+    /// stiffness of a 0.5 mm segment), i.e. < 10⁻⁵ mm of creep at the forces seen here.
+    pub stick_stiffness_n_per_mm: f64,
+    /// Nodes within this distance of the wall (or in it) are contact candidates, mm.
+    /// Default 0.01 mm.
+    pub contact_margin_mm: f64,
+    /// Deepest penetration of the rod surface into the wall accepted at the end of a
+    /// substep, mm. Default 0.1 mm (the bound).
+    pub max_penetration_mm: f64,
+    /// Keep the negative geometric stiffness of compressed segments in the Newton matrix
+    /// (with a modified Cholesky that turns negative pivots positive), so a pushed rod
+    /// finds its buckled shape instead of staying compressed. Default true.
+    pub geometric_stiffness: bool,
+    /// Measure wall-clock time per stage into [`crate::StepStats`]. Default true.
+    pub timings: bool,
+}
+
+impl Default for SolverParams {
+    fn default() -> Self {
+        SolverParams {
+            substeps: 4,
+            iterations: 3,
+            recovery_iterations: 30,
+            tolerance_n: 1e-7,
+            damping_n_per_mm: 1e-5,
+            max_step_mm: 0.5,
+            stick_stiffness_n_per_mm: 10.0,
+            contact_margin_mm: 0.01,
+            max_penetration_mm: 0.1,
+            geometric_stiffness: true,
+            timings: true,
+        }
+    }
+}
+
+/// Everything the simulator needs besides the lumen and the insertion pose.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SimParams {
+    /// The micro-guidewire. Default [`DeviceParams::synchro14`].
+    pub guidewire: DeviceParams,
+    /// The micro-catheter. Default [`DeviceParams::echelon10`].
+    pub catheter: DeviceParams,
+    /// Coulomb friction coefficient μ between device and vessel wall (dimensionless).
+    /// Default 0.02: hydrophilic-coated neuro devices in blood are usually modelled at
+    /// 0.01–0.05; stEVE's BeamAdapter scenes use 0.001–0.1 (0.001 in its dual-device
+    /// neuro scene, which is nearly frictionless). Wire-in-catheter friction is not
+    /// modelled (the devices share nodes).
+    pub friction: f64,
+    /// Duration of one control step, s. Default 1/7.5 s (the paper's 7.5 Hz).
+    pub control_dt_s: f64,
+    /// Translation speed limit per device, mm/s (commands are clamped). Default 40.
+    pub max_translation_mm_s: f64,
+    /// Rotation speed limit per device, rad/s (commands are clamped). Default π (180°/s).
+    pub max_rotation_rad_s: f64,
+    /// The guidewire tip force is the resultant wall force on the guidewire nodes within
+    /// this distance of its distal end (where the wire is not inside the catheter), mm.
+    /// Default 3 mm (the shaped tip; the env tracks 4 mm of tip).
+    pub tip_force_length_mm: f64,
+    /// Node layout.
+    pub mesh: MeshParams,
+    /// Solver settings.
+    pub solver: SolverParams,
+}
+
+impl Default for SimParams {
+    fn default() -> Self {
+        SimParams {
+            guidewire: DeviceParams::synchro14(),
+            catheter: DeviceParams::echelon10(),
+            friction: 0.02,
+            control_dt_s: 1.0 / 7.5,
+            max_translation_mm_s: 40.0,
+            max_rotation_rad_s: std::f64::consts::PI,
+            tip_force_length_mm: 3.0,
+            mesh: MeshParams::default(),
+            solver: SolverParams::default(),
+        }
+    }
+}
+
+impl SimParams {
+    /// Duration of one solver substep, s.
+    pub fn substep_dt_s(&self) -> f64 {
+        self.control_dt_s / self.solver.substeps.max(1) as f64
+    }
+
+    /// Check every field; errors name the field.
+    pub fn validate(&self) -> Result<(), SimError> {
+        self.guidewire.validate("guidewire")?;
+        self.catheter.validate("catheter")?;
+        let bad =
+            |field: &str, reason: &str| Err(SimError::InvalidParams(format!("{field}: {reason}")));
+        if !(self.friction.is_finite() && self.friction >= 0.0) {
+            return bad("friction", "must be finite and ≥ 0");
+        }
+        if !(self.control_dt_s.is_finite() && self.control_dt_s > 0.0) {
+            return bad("control_dt_s", "must be > 0");
+        }
+        if !(self.max_translation_mm_s.is_finite() && self.max_translation_mm_s >= 0.0) {
+            return bad("max_translation_mm_s", "must be finite and ≥ 0");
+        }
+        if !(self.max_rotation_rad_s.is_finite() && self.max_rotation_rad_s >= 0.0) {
+            return bad("max_rotation_rad_s", "must be finite and ≥ 0");
+        }
+        if !(self.tip_force_length_mm.is_finite() && self.tip_force_length_mm >= 0.0) {
+            return bad("tip_force_length_mm", "must be finite and ≥ 0");
+        }
+        let m = &self.mesh;
+        if !(m.tip_spacing_mm.is_finite() && m.tip_spacing_mm >= 0.05) {
+            return bad("mesh.tip_spacing_mm", "must be ≥ 0.05 mm");
+        }
+        if !(m.shaft_spacing_mm.is_finite() && m.shaft_spacing_mm >= m.tip_spacing_mm) {
+            return bad("mesh.shaft_spacing_mm", "must be ≥ mesh.tip_spacing_mm");
+        }
+        if !(m.tip_zone_mm.is_finite() && m.tip_zone_mm >= 0.0) {
+            return bad("mesh.tip_zone_mm", "must be finite and ≥ 0");
+        }
+        let max_len = self.guidewire.length_mm.max(self.catheter.length_mm);
+        let nodes = max_len / m.shaft_spacing_mm + m.tip_zone_mm / m.tip_spacing_mm;
+        if nodes > 20_000.0 {
+            return bad("mesh", "more than 20 000 nodes would be needed");
+        }
+        let s = &self.solver;
+        if s.substeps == 0 || s.substeps > 1000 {
+            return bad("solver.substeps", "must be in 1..=1000");
+        }
+        if s.iterations == 0 {
+            return bad("solver.iterations", "must be ≥ 1");
+        }
+        let positive = [
+            ("solver.tolerance_n", s.tolerance_n),
+            ("solver.max_step_mm", s.max_step_mm),
+            ("solver.max_penetration_mm", s.max_penetration_mm),
+        ];
+        for (name, v) in positive {
+            if !(v.is_finite() && v > 0.0) {
+                return bad(name, "must be finite and > 0");
+            }
+        }
+        let non_negative = [
+            ("solver.damping_n_per_mm", s.damping_n_per_mm),
+            (
+                "solver.stick_stiffness_n_per_mm",
+                s.stick_stiffness_n_per_mm,
+            ),
+            ("solver.contact_margin_mm", s.contact_margin_mm),
+        ];
+        for (name, v) in non_negative {
+            if !(v.is_finite() && v >= 0.0) {
+                return bad(name, "must be finite and ≥ 0");
+            }
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn derived_stiffnesses_match_physics_notes() {
+        let w = DeviceParams::synchro14();
+        let c = DeviceParams::echelon10();
+        // PHYSICS.md: I = 7.9e-4 mm⁴ and EI = 3.4e-8 N·m² (= 0.034 N·mm²) for the wire,
+        // I = 3.5e-3 mm⁴ and EI = 1.65e-7 N·m² for the catheter.
+        assert!((w.second_moment_mm4() - 7.885e-4).abs() < 1e-6);
+        assert!((w.bending_stiffness_n_mm2() - 0.0339).abs() < 5e-4);
+        assert!((c.second_moment_mm4() - 3.50e-3).abs() < 2e-5);
+        assert!((c.bending_stiffness_n_mm2() - 0.1646).abs() < 2e-3);
+        assert!((w.axial_stiffness_n() - 4.28).abs() < 0.02);
+        assert!((w.shear_modulus_mpa() - 43.0 / 2.98).abs() < 1e-12);
+    }
+
+    #[test]
+    fn validation_names_the_field() {
+        let mut p = SimParams::default();
+        assert!(p.validate().is_ok());
+        p.catheter.inner_diameter_mm = 0.6;
+        let e = p.validate().unwrap_err().to_string();
+        assert!(e.contains("catheter.inner_diameter_mm"), "{e}");
+        let p = SimParams {
+            friction: f64::NAN,
+            ..SimParams::default()
+        };
+        assert!(p.validate().unwrap_err().to_string().contains("friction"));
+    }
+
+    #[test]
+    fn params_round_trip_through_toml_and_reject_unknown_fields() {
+        let p = SimParams::default();
+        let text = toml::to_string(&p).unwrap();
+        let back: SimParams = toml::from_str(&text).unwrap();
+        assert_eq!(p, back);
+        let partial: SimParams =
+            toml::from_str("friction = 0.05\n[solver]\nsubsteps = 2\n").unwrap();
+        assert_eq!(partial.friction, 0.05);
+        assert_eq!(partial.solver.substeps, 2);
+        assert_eq!(
+            partial.solver.iterations,
+            SolverParams::default().iterations
+        );
+        assert!(toml::from_str::<SimParams>("frction = 0.05").is_err());
+    }
+}

@@ -1,0 +1,37 @@
+//! Shared set-up for the validation tests.
+
+use glam::DVec3;
+use physics::{Insertion, Sim, SimParams, TipShape};
+
+/// Default parameters with a tight convergence tolerance (the tests compare equilibria).
+pub fn tight_params() -> SimParams {
+    let mut p = SimParams::default();
+    p.solver.tolerance_n = 1e-13;
+    p.solver.timings = false;
+    p
+}
+
+/// Tight parameters with both devices straight-tipped (for beam theory).
+pub fn straight_params() -> SimParams {
+    let mut p = tight_params();
+    p.guidewire.tip = TipShape::STRAIGHT;
+    p.catheter.tip = TipShape::STRAIGHT;
+    p
+}
+
+/// A simulator inserting along +z from the origin.
+pub fn sim_z(p: SimParams) -> Sim {
+    Sim::new(
+        p,
+        Insertion {
+            point_mm: DVec3::ZERO,
+            direction: DVec3::Z,
+        },
+    )
+    .expect("valid set-up")
+}
+
+/// Relative error |a − b| / |b|.
+pub fn rel(a: f64, b: f64) -> f64 {
+    (a - b).abs() / b.abs()
+}
