@@ -233,14 +233,21 @@ pub struct SolverParams {
     /// `max_penetration_mm`; if that does not cure it the step fails with
     /// [`SimError::NotConverged`]. Default 30.
     pub recovery_iterations: u32,
-    /// A substep has converged when the largest unbalanced nodal force is below this, N.
-    /// Default 1e-7 N (forces here are 10⁻⁵–10⁻² N).
+    /// Convergence needs the largest unbalanced nodal force below this, N. Default 1e-6 N
+    /// (contact forces here are 10⁻⁵–10⁻² N).
     pub tolerance_n: f64,
+    /// Convergence also needs the last Newton step to have moved no node more than this,
+    /// mm. Default 1e-4 mm. (A force criterion alone is not enough: a 100 mm free wire
+    /// has a lateral stiffness of E·I/L³ ≈ 3·10⁻⁸ N/mm, so 10⁻⁷ N of residual can hide
+    /// millimetres of error; the Newton step measures the distance to equilibrium.)
+    pub step_tolerance_mm: f64,
     /// Proximal (viscous) regularisation added to the stiffness diagonal, N/mm. It
-    /// vanishes at convergence, so it changes no equilibrium. Default 1e-5 N/mm.
+    /// vanishes at convergence, but it must stay far below the softest mode of a long
+    /// free rod (≈ 10⁻⁸ N/mm) or it slows convergence. Default 0 (the modified Cholesky
+    /// already guards against singular pivots).
     pub damping_n_per_mm: f64,
     /// Largest node displacement per Newton iteration, mm (the whole step is scaled
-    /// down to respect it). Default 0.5 mm.
+    /// down to respect it). Default 1 mm.
     pub max_step_mm: f64,
     /// Stiffness of the stick (static friction) constraint, N/mm: tangential forces
     /// below μ·λ_n hold a node with this compliance. Default 10 N/mm (≈ the axial
@@ -266,9 +273,10 @@ impl Default for SolverParams {
             substeps: 4,
             iterations: 3,
             recovery_iterations: 30,
-            tolerance_n: 1e-7,
-            damping_n_per_mm: 1e-5,
-            max_step_mm: 0.5,
+            tolerance_n: 1e-6,
+            step_tolerance_mm: 1e-4,
+            damping_n_per_mm: 0.0,
+            max_step_mm: 1.0,
             stick_stiffness_n_per_mm: 10.0,
             contact_margin_mm: 0.01,
             max_penetration_mm: 0.1,
@@ -375,6 +383,7 @@ impl SimParams {
         }
         let positive = [
             ("solver.tolerance_n", s.tolerance_n),
+            ("solver.step_tolerance_mm", s.step_tolerance_mm),
             ("solver.max_step_mm", s.max_step_mm),
             ("solver.max_penetration_mm", s.max_penetration_mm),
         ];

@@ -23,7 +23,7 @@
 //! with no torsional wind-up (torsionally rigid devices, as BeamAdapter's rest-shape
 //! rotation).
 
-use glam::DVec3;
+use glam::{DQuat, DVec3};
 use serde::{Deserialize, Serialize};
 
 use crate::params::{DeviceParams, MeshParams, SimParams};
@@ -103,6 +103,8 @@ pub(crate) struct Rod {
     s_old: Vec<f64>,
     x_old: Vec<DVec3>,
     tan_old: Vec<DVec3>,
+    turn_a: Vec<[f64; 2]>,
+    turn_b: Vec<[f64; 2]>,
 }
 
 /// Node abscissae for a composite of length `l_tip` (see [`MeshParams`]).
@@ -414,7 +416,102 @@ impl Rod {
             ));
         }
         self.x[0] = self.base;
+        // Interpolating a curved polyline at shifted abscissae shortens or lengthens its
+        // chords (≈ φ²/16 for a turning φ per joint: 2·10⁻³ in the shaped tip), which the
+        // stiff axial term would answer with spurious forces. Rebuild the edges from the
+        // base with their interpolated directions and the old edges' strain.
+        let n_old = self.x_old.len() - 1;
+        let mut j = 0usize;
+        let mut prev_interp = self.x[0];
+        for k in 0..self.x.len() - 1 {
+            let mid = 0.5 * (self.s[k] + self.s[k + 1]);
+            let strain = if n_old == 0 || mid >= old_end {
+                0.0
+            } else {
+                while j + 1 < n_old && self.s_old[j + 1] <= mid {
+                    j += 1;
+                }
+                let l0 = self.s_old[j + 1] - self.s_old[j];
+                self.x_old[j + 1].distance(self.x_old[j]) / l0 - 1.0
+            };
+            let e = self.x[k + 1] - prev_interp;
+            prev_interp = self.x[k + 1];
+            let len = (self.s[k + 1] - self.s[k]) * (1.0 + strain);
+            self.x[k + 1] = self.x[k] + e.normalize_or(self.dir) * len;
+        }
         first_new.max(1)
+    }
+
+    /// Rest turning vector (rad, Bishop components) of every joint for the given device
+    /// states on the current layout.
+    fn rest_turns(
+        &self,
+        p: &SimParams,
+        wire: &DeviceState,
+        cath: &DeviceState,
+        out: &mut Vec<[f64; 2]>,
+    ) {
+        let (mw, mc) = (Mat::new(&p.guidewire, wire), Mat::new(&p.catheter, cath));
+        out.clear();
+        for k in 0..self.edges() {
+            let a = if k == 0 {
+                0.0
+            } else {
+                0.5 * (self.s[k - 1] + self.s[k])
+            };
+            let b = 0.5 * (self.s[k] + self.s[k + 1]);
+            out.push(span_properties(&mw, &mc, a, b).2);
+        }
+    }
+
+    /// Improve the initial guess after actuation: bend the centreline at every joint by the
+    /// change of its rest turning between the old and the new device states (shape moved
+    /// with the material, rotation of the rest shape). In free space this is the exact
+    /// new equilibrium; in a vessel the contact solve corrects it. Returns the index of the
+    /// first node that moved (the number of nodes if none did).
+    pub fn prebend(
+        &mut self,
+        p: &SimParams,
+        old: (&DeviceState, &DeviceState),
+        new: (&DeviceState, &DeviceState),
+    ) -> usize {
+        let n = self.edges();
+        let mut ta = std::mem::take(&mut self.turn_a);
+        let mut tb = std::mem::take(&mut self.turn_b);
+        self.rest_turns(p, old.0, old.1, &mut ta);
+        self.rest_turns(p, new.0, new.1, &mut tb);
+        let first = (0..n).find(|&k| {
+            let d = [tb[k][0] - ta[k][0], tb[k][1] - ta[k][1]];
+            d[0] * d[0] + d[1] * d[1] > 1e-24
+        });
+        let moved = match first {
+            None => self.x.len(),
+            Some(first) => {
+                self.update_frames();
+                let mut rot = DQuat::IDENTITY;
+                let mut prev_old = self.x[first];
+                for k in first..n {
+                    let d = [tb[k][0] - ta[k][0], tb[k][1] - ta[k][1]];
+                    let (m1, m2) = if k == 0 {
+                        (self.u0, self.v0)
+                    } else {
+                        (self.m1[k - 1], self.m2[k - 1])
+                    };
+                    let axis = rot * (m1 * d[0] + m2 * d[1]);
+                    let angle = axis.length();
+                    if angle > 1e-12 {
+                        rot = (DQuat::from_axis_angle(axis / angle, angle) * rot).normalize();
+                    }
+                    let e_old = self.x[k + 1] - prev_old;
+                    prev_old = self.x[k + 1];
+                    self.x[k + 1] = self.x[k] + rot * e_old;
+                }
+                first + 1
+            }
+        };
+        self.turn_a = ta;
+        self.turn_b = tb;
+        moved
     }
 
     /// Recompute stiffness, rest curvature, contact radius and external loads of every

@@ -389,13 +389,17 @@ impl Sim {
             st.rotation_rad += act.rotation_rad_s * dt;
             st.length_mm - old
         };
+        let (old_w, old_c) = (self.wire, self.cath);
         let dw = move_dev(&mut self.wire, &a.guidewire, p.guidewire.length_mm);
         let dc = move_dev(&mut self.cath, &a.catheter, p.catheter.length_mm);
         let first_new = self.rod.remesh(&self.wire, &self.cath, dw, dc, &p.mesh);
+        let first_bent = self
+            .rod
+            .prebend(p, (&old_w, &old_c), (&self.wire, &self.cath));
         self.rod
             .update_properties(p, &self.wire, &self.cath, &self.loads);
-        // extrapolated tip nodes: keep them inside (one projection onto the wall)
-        for k in first_new..self.rod.x.len() {
+        // new and re-bent nodes: keep them inside (one projection onto the wall)
+        for k in first_new.min(first_bent)..self.rod.x.len() {
             let w = lumen.wall(self.rod.x[k]);
             let g = w.signed_distance_mm + self.rod.radius[k];
             if g > 0.0 {
@@ -419,6 +423,7 @@ impl Sim {
     ) -> Result<(u32, Assembly, bool), SimError> {
         let p = self.params;
         let mut iters = 0;
+        let mut last_step = f64::INFINITY;
         loop {
             let mut watch = Watch::start(p.solver.timings);
             self.solver.query(&self.rod, lumen);
@@ -430,7 +435,7 @@ impl Sim {
             if !asm.residual_n.is_finite() || !asm.penetration_mm.is_finite() {
                 return Err(SimError::NonFinite("assembly"));
             }
-            if asm.max_strain > 0.2 {
+            if iters > 0 && asm.max_strain > 0.5 {
                 return Err(SimError::NotConverged {
                     iterations: iters,
                     residual_n: asm.residual_n,
@@ -438,12 +443,13 @@ impl Sim {
                 });
             }
             let converged = asm.residual_n <= p.solver.tolerance_n
+                && last_step <= p.solver.step_tolerance_mm
                 && asm.penetration_mm <= p.solver.contact_margin_mm
-                && (iters > 0 || !asm.active_changed);
+                && !asm.active_changed;
             if converged || !more {
                 return Ok((iters, asm, converged));
             }
-            self.solver.newton_step(&mut self.rod, &p)?;
+            last_step = self.solver.newton_step(&mut self.rod, &p)?;
             watch.lap(&mut t.linear_solve_s);
             iters += 1;
         }

@@ -347,11 +347,12 @@ impl Solver {
 
     /// Solve the projected Newton system of the latest assembly (which must have been
     /// made with `hessian = true`) and move the nodes (step limited to `max_step_mm`).
-    pub fn newton_step(&mut self, rod: &mut Rod, p: &SimParams) -> Result<(), SimError> {
+    /// Returns the largest node displacement of the step, mm.
+    pub fn newton_step(&mut self, rod: &mut Rod, p: &SimParams) -> Result<f64, SimError> {
         let n = rod.edges();
         let nd = 3 * n;
         if n == 0 {
-            return Ok(());
+            return Ok(0.0);
         }
         // prescribed normal motion of held nodes: onto the linearised wall
         self.z.clear();
@@ -399,8 +400,7 @@ impl Solver {
                 self.a.add_block(pb, pb, &outer(nn, nn));
             }
         }
-        let floor = p.solver.damping_n_per_mm.max(1e-12);
-        self.a.factor_modified(1e-12, floor);
+        self.a.factor_modified(1e-12, 1e-300);
         self.a.solve_factored(&mut self.rhs);
         let mut max_d: f64 = 0.0;
         for b in 0..n {
@@ -415,10 +415,34 @@ impl Solver {
         } else {
             1.0
         };
+        // Rotation-aware update: each edge turns by the angle its transverse change implies
+        // (exponential map) and changes length by its axial change; positions are rebuilt
+        // from the base. To first order this is x += α·dx, but a large rotation stays a
+        // rotation instead of stretching the edge along its tangent (which would stall
+        // Newton on the stiff axial term).
+        let mut prev_new = rod.x[0];
+        let mut prev_old = rod.x[0];
+        let mut prev_d = DVec3::ZERO;
         for k in 1..=n {
-            rod.x[k] += v3(&self.rhs, k - 1) * alpha;
+            let d = v3(&self.rhs, k - 1) * alpha;
+            let e = rod.x[k] - prev_old;
+            let l = e.length();
+            let eh = e / l;
+            let de = d - prev_d;
+            let ax = de.dot(eh);
+            let perp = de - eh * ax;
+            let theta = perp.length() / l;
+            let dir = if theta > 1e-12 {
+                eh * theta.cos() + perp * (theta.sin() / (theta * l))
+            } else {
+                (e + perp).normalize()
+            };
+            prev_old = rod.x[k];
+            prev_d = d;
+            rod.x[k] = prev_new + dir * (l + ax);
+            prev_new = rod.x[k];
         }
-        Ok(())
+        Ok(max_d * alpha)
     }
 
     /// Residual force check helper for tests: the gradient at free node `k`, N.

@@ -6,7 +6,8 @@ use physics::{Insertion, Sim, SimParams, TipShape};
 /// Default parameters with a tight convergence tolerance (the tests compare equilibria).
 pub fn tight_params() -> SimParams {
     let mut p = SimParams::default();
-    p.solver.tolerance_n = 1e-13;
+    p.solver.tolerance_n = 1e-11;
+    p.solver.step_tolerance_mm = 1e-9;
     p.solver.timings = false;
     p
 }

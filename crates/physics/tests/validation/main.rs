@@ -4,3 +4,4 @@
 mod common;
 
 mod cantilever;
+mod shaped_tip;
