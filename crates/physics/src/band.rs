@@ -2,26 +2,27 @@
 //!
 //! **Why banded.** Each rod node has 3 unknowns and its bending element couples it with
 //! the nodes one and two places away, so the Newton matrix of the rod is symmetric with
-//! half-bandwidth 8. A banded Cholesky costs O(n·8²) — about 25 µs for 150 nodes — and
-//! needs no allocation once the storage is sized, which keeps every solver iteration
-//! linear in the number of nodes.
+//! half-bandwidth 8. A banded Cholesky costs O(n·8²/2) — a few microseconds for 150 nodes
+//! — and needs no allocation once the storage is sized, which keeps every solver
+//! iteration linear in the number of nodes. Rows are fixed-size arrays so the inner
+//! loops unroll.
 //!
-//! **Indefinite matrices.** A compressed rod is unstable: its exact Newton matrix has
-//! negative directions. [`Band::factor_modified`] turns a non-positive pivot positive
+//! **Indefinite matrices.** [`Band::factor_modified`] turns a non-positive pivot positive
 //! (a modified Cholesky in the spirit of Gill & Murray), so the factorisation always
-//! succeeds and the Newton step follows negative curvature instead of stalling at the
-//! unstable straight shape; the caller's step limit keeps that step bounded.
+//! succeeds and the step it gives is a descent direction.
 
 /// Half-bandwidth in scalars (3 dofs per node, coupling two nodes apart: 3·2 + 2).
 pub(crate) const HALF_BAND: usize = 8;
 const W: usize = HALF_BAND + 1;
 
 /// A symmetric matrix of order `n` storing its lower band: row k holds columns
-/// k−8 ..= k at `a[k·9 + (c + 8 − k)]`.
+/// k−8 ..= k at `rows[k][c + 8 − k]` (entries left of column 0 stay zero).
 #[derive(Clone, Debug, Default)]
 pub(crate) struct Band {
     n: usize,
-    a: Vec<f64>,
+    rows: Vec<[f64; W]>,
+    /// Scratch for the solve: 8 leading zeros then the vector.
+    pad: Vec<f64>,
 }
 
 impl Band {
@@ -29,8 +30,8 @@ impl Band {
     /// largest size has been seen).
     pub fn reset(&mut self, n: usize) {
         self.n = n;
-        self.a.clear();
-        self.a.resize(n * W, 0.0);
+        self.rows.clear();
+        self.rows.resize(n, [0.0; W]);
     }
 
     /// Order of the matrix.
@@ -39,46 +40,17 @@ impl Band {
         self.n
     }
 
-    #[inline(always)]
-    fn idx(r: usize, c: usize) -> usize {
-        debug_assert!(c <= r && r - c <= HALF_BAND);
-        r * W + (c + HALF_BAND - r)
-    }
-
-    /// Entry (r, c) for |r − c| ≤ 8 (symmetric access).
-    #[inline]
-    pub fn get(&self, r: usize, c: usize) -> f64 {
-        if c <= r {
-            self.a[Self::idx(r, c)]
-        } else {
-            self.a[Self::idx(c, r)]
-        }
-    }
-
-    /// Add `v` to entry (r, c) with c ≤ r (lower triangle only).
+    /// Add `v` to entry (r, c) with c ≤ r ≤ c + 8 (lower triangle only).
     #[inline(always)]
     pub fn add_lower(&mut self, r: usize, c: usize, v: f64) {
-        let i = Self::idx(r, c);
-        self.a[i] += v;
+        debug_assert!(c <= r && r - c <= HALF_BAND);
+        self.rows[r][c + HALF_BAND - r] += v;
     }
 
     /// Set entry (r, c) with c ≤ r.
-    #[inline(always)]
+    #[cfg(test)]
     pub fn set_lower(&mut self, r: usize, c: usize, v: f64) {
-        let i = Self::idx(r, c);
-        self.a[i] = v;
-    }
-
-    /// The 3×3 block of node rows `p` and node columns `q` (|p − q| ≤ 2), row-major.
-    #[inline]
-    pub fn block(&self, p: usize, q: usize) -> [[f64; 3]; 3] {
-        let mut m = [[0.0; 3]; 3];
-        for (i, row) in m.iter_mut().enumerate() {
-            for (j, v) in row.iter_mut().enumerate() {
-                *v = self.get(3 * p + i, 3 * q + j);
-            }
-        }
-        m
+        self.rows[r][c + HALF_BAND - r] = v;
     }
 
     /// Add a 3×3 block to node rows `p`, node columns `q` with q ≤ p ≤ q + 2. For p = q
@@ -91,28 +63,14 @@ impl Band {
             for (j, v) in row.iter().enumerate() {
                 let c = 3 * q + j;
                 if c <= r {
-                    self.add_lower(r, c, *v);
-                }
-            }
-        }
-    }
-
-    /// Overwrite the 3×3 block (p, q), q ≤ p ≤ q + 2 (lower triangle only when p = q).
-    #[inline]
-    pub fn set_block(&mut self, p: usize, q: usize, m: &[[f64; 3]; 3]) {
-        debug_assert!(q <= p && p - q <= 2);
-        for (i, row) in m.iter().enumerate() {
-            let r = 3 * p + i;
-            for (j, v) in row.iter().enumerate() {
-                let c = 3 * q + j;
-                if c <= r {
-                    self.set_lower(r, c, *v);
+                    self.rows[r][c + HALF_BAND - r] += *v;
                 }
             }
         }
     }
 
     /// y = A·x.
+    #[cfg(test)]
     pub fn mul(&self, x: &[f64], y: &mut [f64]) {
         let n = self.n;
         y[..n].iter_mut().for_each(|v| *v = 0.0);
@@ -120,11 +78,11 @@ impl Band {
             let c0 = r.saturating_sub(HALF_BAND);
             let mut acc = 0.0;
             for c in c0..r {
-                let v = self.a[Self::idx(r, c)];
+                let v = self.rows[r][c + HALF_BAND - r];
                 acc += v * x[c];
                 y[c] += v * x[r];
             }
-            acc += self.a[Self::idx(r, r)] * x[r];
+            acc += self.rows[r][HALF_BAND] * x[r];
             y[r] += acc;
         }
     }
@@ -132,71 +90,77 @@ impl Band {
     /// Copy another matrix's entries (same order).
     pub fn copy_from(&mut self, other: &Band) {
         self.n = other.n;
-        self.a.clear();
-        self.a.extend_from_slice(&other.a);
+        self.rows.clear();
+        self.rows.extend_from_slice(&other.rows);
     }
 
     /// In-place Cholesky factorisation A = L·Lᵀ, modified so that it never fails: a pivot
     /// below `rel_floor · A_kk` (or below `abs_floor`) is replaced by
-    /// max(|pivot|, rel_floor·A_kk, abs_floor). Returns the number of modified pivots
-    /// (0 when A was safely positive definite).
-    pub fn factor_modified(&mut self, rel_floor: f64, abs_floor: f64) -> usize {
+    /// max(|pivot|, flip_floor·A_kk, rel_floor·A_kk, abs_floor) — with `flip_floor` ≈ 1 a
+    /// step along an unstable direction is damped like a diagonally scaled gradient step
+    /// instead of being blown up by a near-zero pivot. Returns the number of modified
+    /// pivots (0 when A was safely positive definite). The diagonal of the factor holds
+    /// the reciprocals of L's diagonal.
+    pub fn factor_modified(&mut self, rel_floor: f64, abs_floor: f64, flip_floor: f64) -> usize {
         let n = self.n;
         let mut modified = 0;
         for r in 0..n {
-            let c0 = r.saturating_sub(HALF_BAND);
-            for c in c0..=r {
-                // sum over k in max(c0, c − 8) .. c of L[r][k]·L[c][k]
-                let k0 = c0.max(c.saturating_sub(HALF_BAND));
-                let mut s = self.a[Self::idx(r, c)];
-                let br = r * W + HALF_BAND - r;
-                let bc = c * W + HALF_BAND - c;
-                for k in k0..c {
-                    s -= self.a[br + k] * self.a[bc + k];
+            let mut row = self.rows[r];
+            let j0 = HALF_BAND.saturating_sub(r);
+            for j in j0..HALF_BAND {
+                // column c = r − 8 + j; L[r][k]·L[c][k] over k < c, with row c's entry for
+                // k at position t + 8 − j when row r's is at t
+                let c = r + j - HALF_BAND;
+                let rc = &self.rows[c];
+                let mut s = row[j];
+                for t in j0..j {
+                    s -= row[t] * rc[t + HALF_BAND - j];
                 }
-                if c < r {
-                    let d = self.a[Self::idx(c, c)];
-                    self.a[Self::idx(r, c)] = s / d;
-                } else {
-                    let diag = self.a[Self::idx(r, r)];
-                    let floor = (rel_floor * diag.abs()).max(abs_floor);
-                    let p = if s < floor {
-                        modified += 1;
-                        s.abs().max(floor)
-                    } else {
-                        s
-                    };
-                    self.a[Self::idx(r, r)] = p.sqrt();
-                }
+                row[j] = s * rc[HALF_BAND];
             }
+            let diag = row[HALF_BAND];
+            let mut s = diag;
+            for t in j0..HALF_BAND {
+                s -= row[t] * row[t];
+            }
+            let floor = (rel_floor * diag.abs()).max(abs_floor);
+            let p = if s < floor {
+                modified += 1;
+                s.abs().max(flip_floor * diag.abs()).max(floor)
+            } else {
+                s
+            };
+            row[HALF_BAND] = 1.0 / p.sqrt();
+            self.rows[r] = row;
         }
         modified
     }
 
     /// Solve L·Lᵀ·x = b in place (after [`Band::factor_modified`]).
-    pub fn solve_factored(&self, b: &mut [f64]) {
+    pub fn solve_factored(&mut self, b: &mut [f64]) {
         let n = self.n;
-        // forward: L y = b
+        self.pad.clear();
+        self.pad.resize(n + HALF_BAND, 0.0);
+        let y = &mut self.pad;
+        // forward: L y = b (y[r + 8] holds y_r)
         for r in 0..n {
-            let c0 = r.saturating_sub(HALF_BAND);
-            let br = r * W + HALF_BAND - r;
+            let row = &self.rows[r];
             let mut s = b[r];
-            for c in c0..r {
-                s -= self.a[br + c] * b[c];
+            for t in 0..HALF_BAND {
+                s -= row[t] * y[r + t];
             }
-            b[r] = s / self.a[br + r];
+            y[r + HALF_BAND] = s * row[HALF_BAND];
         }
         // backward: Lᵀ x = y
         for r in (0..n).rev() {
-            let d = self.a[Self::idx(r, r)];
-            let xr = b[r] / d;
-            b[r] = xr;
-            let c0 = r.saturating_sub(HALF_BAND);
-            let br = r * W + HALF_BAND - r;
-            for c in c0..r {
-                b[c] -= self.a[br + c] * xr;
+            let row = &self.rows[r];
+            let xr = y[r + HALF_BAND] * row[HALF_BAND];
+            y[r + HALF_BAND] = xr;
+            for t in 0..HALF_BAND {
+                y[r + t] -= row[t] * xr;
             }
         }
+        b[..n].copy_from_slice(&y[HALF_BAND..HALF_BAND + n]);
     }
 }
 
@@ -232,24 +196,25 @@ mod tests {
 
     #[test]
     fn cholesky_solves_a_random_spd_band_system() {
-        let n = 47;
-        let (mut a, dense) = random_spd(n, 7);
-        let x_true: Vec<f64> = (0..n).map(|i| (i as f64 * 0.37).sin()).collect();
-        let b: Vec<f64> = (0..n)
-            .map(|r| (0..n).map(|c| dense[r][c] * x_true[c]).sum())
-            .collect();
-        let mut y = vec![0.0; n];
-        a.mul(&x_true, &mut y);
-        for (u, v) in y.iter().zip(&b) {
-            assert!((u - v).abs() < 1e-12);
+        for n in [3, 8, 9, 47] {
+            let (mut a, dense) = random_spd(n, 7 + n as u64);
+            let x_true: Vec<f64> = (0..n).map(|i| (i as f64 * 0.37).sin()).collect();
+            let b: Vec<f64> = (0..n)
+                .map(|r| (0..n).map(|c| dense[r][c] * x_true[c]).sum())
+                .collect();
+            let mut y = vec![0.0; n];
+            a.mul(&x_true, &mut y);
+            for (u, v) in y.iter().zip(&b) {
+                assert!((u - v).abs() < 1e-12);
+            }
+            assert_eq!(a.factor_modified(1e-12, 1e-300, 0.0), 0);
+            let mut x = b.clone();
+            a.solve_factored(&mut x);
+            for (u, v) in x.iter().zip(&x_true) {
+                assert!((u - v).abs() < 1e-9, "n = {n}: {u} vs {v}");
+            }
+            assert_eq!(a.order(), n);
         }
-        assert_eq!(a.factor_modified(1e-12, 1e-300), 0);
-        let mut x = b.clone();
-        a.solve_factored(&mut x);
-        for (u, v) in x.iter().zip(&x_true) {
-            assert!((u - v).abs() < 1e-9, "{u} vs {v}");
-        }
-        assert_eq!(a.order(), n);
     }
 
     #[test]
@@ -261,7 +226,7 @@ mod tests {
         a.set_lower(0, 0, 2.0);
         a.set_lower(1, 1, -1.0);
         a.set_lower(2, 2, 3.0);
-        assert_eq!(a.factor_modified(1e-8, 1e-300), 1);
+        assert_eq!(a.factor_modified(1e-8, 1e-300, 0.0), 1);
         let mut x = vec![2.0, 1.0, 3.0];
         a.solve_factored(&mut x);
         for v in x {

@@ -53,6 +53,10 @@ pub struct StepStats {
     pub iterations: u32,
     /// Substeps that ended converged (residual below tolerance).
     pub converged_substeps: u32,
+    /// Substeps rolled back because the solver could not keep the rod valid (a node in
+    /// the wall, an edge strained by more than 30 %): the devices did not move in them.
+    /// The env may treat a step with rollbacks as a soft failure.
+    pub rejected_substeps: u32,
     /// Largest unbalanced nodal force at the end of the step, N.
     pub residual_n: f64,
     /// Deepest penetration of the rod surface into the wall at the end of any substep,

@@ -241,10 +241,10 @@ pub struct SolverParams {
     /// has a lateral stiffness of E·I/L³ ≈ 3·10⁻⁸ N/mm, so 10⁻⁷ N of residual can hide
     /// millimetres of error; the Newton step measures the distance to equilibrium.)
     pub step_tolerance_mm: f64,
-    /// Proximal (viscous) regularisation added to the stiffness diagonal, N/mm. It
-    /// vanishes at convergence, but it must stay far below the softest mode of a long
-    /// free rod (≈ 10⁻⁸ N/mm) or it slows convergence. Default 0 (the modified Cholesky
-    /// already guards against singular pivots).
+    /// Smallest Levenberg–Marquardt damping added to the stiffness diagonal, N/mm. The
+    /// damping adapts (it grows when a step would raise the energy and shrinks after each
+    /// accepted step); it vanishes at convergence, so it changes no equilibrium, but it must
+    /// stay far below the softest mode of a long free rod (≈ 10⁻⁸ N/mm). Default 0.
     pub damping_n_per_mm: f64,
     /// Largest node displacement per Newton iteration, mm (the whole step is scaled
     /// down to respect it). Default 1 mm.
@@ -253,16 +253,34 @@ pub struct SolverParams {
     /// below μ·λ_n hold a node with this compliance. Default 10 N/mm (≈ the axial
     /// stiffness of a 0.5 mm segment), i.e. < 10⁻⁵ mm of creep at the forces seen here.
     pub stick_stiffness_n_per_mm: f64,
-    /// Nodes within this distance of the wall (or in it) are contact candidates, mm.
-    /// Default 0.01 mm.
+    /// Stiffness of the wall constraint, N/mm (its compliance is 1/k): the normal force is
+    /// k·(penetration), so the rod surface sits 10⁻⁵ mm in the wall per millinewton at the
+    /// default 100 N/mm.
+    pub wall_stiffness_n_per_mm: f64,
+    /// A Newton step that would drive a free node more than this into the wall is solved
+    /// again with that node's wall term (predictive contact), mm. Default 0.01 mm.
     pub contact_margin_mm: f64,
+    /// Most predictive re-solves per Newton iteration. Default 8.
+    pub contact_passes: u32,
     /// Deepest penetration of the rod surface into the wall accepted at the end of a
     /// substep, mm. Default 0.1 mm (the bound).
     pub max_penetration_mm: f64,
+    /// A substep that ends with an unbalanced nodal force above this gets the recovery
+    /// iterations too, N. Default 0.05 N (far from equilibrium; smaller residuals are left
+    /// to the next substeps, like the lag of a damped dynamics).
+    pub recovery_residual_n: f64,
     /// Keep the negative geometric stiffness of compressed segments in the Newton matrix
-    /// (with a modified Cholesky that turns negative pivots positive), so a pushed rod
-    /// finds its buckled shape instead of staying compressed. Default true.
+    /// (a modified Cholesky then turns negative pivots positive). Default false: the
+    /// Gauss–Newton matrix without it is positive semi-definite, so every step is a descent
+    /// step for the line search; a compressed rod still bows wherever it is not perfectly
+    /// straight (and the drive slips beyond `max_push_force_n`). With it, buckling is
+    /// found in fewer iterations when it works, but contact-rich buckling becomes erratic.
     pub geometric_stiffness: bool,
+    /// Use the exact bending Hessian (Gauss–Newton plus the curvature's second derivatives
+    /// times the curvature error, by finite differences of the analytic gradients) instead
+    /// of Gauss–Newton alone. Default true: a rod held far from its rest shape (a shaped tip
+    /// pressed on a wall) then converges quadratically instead of linearly.
+    pub exact_bending_hessian: bool,
     /// Measure wall-clock time per stage into [`crate::StepStats`]. Default true.
     pub timings: bool,
 }
@@ -278,9 +296,13 @@ impl Default for SolverParams {
             damping_n_per_mm: 0.0,
             max_step_mm: 1.0,
             stick_stiffness_n_per_mm: 10.0,
+            wall_stiffness_n_per_mm: 100.0,
             contact_margin_mm: 0.01,
+            contact_passes: 8,
             max_penetration_mm: 0.1,
-            geometric_stiffness: true,
+            recovery_residual_n: 0.05,
+            geometric_stiffness: false,
+            exact_bending_hessian: true,
             timings: true,
         }
     }
@@ -306,6 +328,13 @@ pub struct SimParams {
     pub max_translation_mm_s: f64,
     /// Rotation speed limit per device, rad/s (commands are clamped). Default π (180°/s).
     pub max_rotation_rad_s: f64,
+    /// Drive slip force, N: while the insertion base already pushes on the rod with more
+    /// than this, advancing commands are not executed (the devices slip in the drive and
+    /// bow inside the guide catheter, outside the simulated length); likewise for pulling.
+    /// Default 0.1 N, about what a micro-guidewire transmits through a guide catheter
+    /// before it buckles there, and 100× the forces of navigation. Without it a head-on
+    /// blocked push would compress the rod without bound.
+    pub max_push_force_n: f64,
     /// The guidewire tip force is the resultant wall force on the guidewire nodes within
     /// this distance of its distal end (where the wire is not inside the catheter), mm.
     /// Default 3 mm (the shaped tip; the env tracks 4 mm of tip).
@@ -325,6 +354,7 @@ impl Default for SimParams {
             control_dt_s: 1.0 / 7.5,
             max_translation_mm_s: 40.0,
             max_rotation_rad_s: std::f64::consts::PI,
+            max_push_force_n: 0.1,
             tip_force_length_mm: 3.0,
             mesh: MeshParams::default(),
             solver: SolverParams::default(),
@@ -356,6 +386,9 @@ impl SimParams {
         if !(self.max_rotation_rad_s.is_finite() && self.max_rotation_rad_s >= 0.0) {
             return bad("max_rotation_rad_s", "must be finite and ≥ 0");
         }
+        if !(self.max_push_force_n.is_finite() && self.max_push_force_n > 0.0) {
+            return bad("max_push_force_n", "must be finite and > 0");
+        }
         if !(self.tip_force_length_mm.is_finite() && self.tip_force_length_mm >= 0.0) {
             return bad("tip_force_length_mm", "must be finite and ≥ 0");
         }
@@ -385,7 +418,9 @@ impl SimParams {
             ("solver.tolerance_n", s.tolerance_n),
             ("solver.step_tolerance_mm", s.step_tolerance_mm),
             ("solver.max_step_mm", s.max_step_mm),
+            ("solver.wall_stiffness_n_per_mm", s.wall_stiffness_n_per_mm),
             ("solver.max_penetration_mm", s.max_penetration_mm),
+            ("solver.recovery_residual_n", s.recovery_residual_n),
         ];
         for (name, v) in positive {
             if !(v.is_finite() && v > 0.0) {

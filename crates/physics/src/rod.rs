@@ -442,6 +442,30 @@ impl Rod {
         first_new.max(1)
     }
 
+    /// Fallback guess when the new tip material has nowhere to go (its extrapolation ends
+    /// in a wall): squeeze the new layout uniformly into the old centreline, so the extra
+    /// length is spread over the rod as a small uniform compression instead of collapsing
+    /// the last edge. The solver then finds where the rod bows.
+    pub fn squeeze_into_old(&mut self) {
+        let old_end = *self.s_old.last().unwrap_or(&0.0);
+        let new_end = *self.s.last().unwrap_or(&0.0);
+        if old_end <= 0.0 || new_end <= old_end {
+            return;
+        }
+        let f = old_end / new_end;
+        let mut hint = 0;
+        for k in 1..self.x.len() {
+            self.x[k] = interpolate(
+                &self.s_old,
+                &self.x_old,
+                &self.tan_old,
+                self.dir,
+                self.s[k] * f,
+                &mut hint,
+            );
+        }
+    }
+
     /// Rest turning vector (rad, Bishop components) of every joint for the given device
     /// states on the current layout.
     fn rest_turns(
@@ -464,10 +488,11 @@ impl Rod {
         }
     }
 
-    /// Improve the initial guess after actuation: bend the centreline at every joint by the
-    /// change of its rest turning between the old and the new device states (shape moved
-    /// with the material, rotation of the rest shape). In free space this is the exact
-    /// new equilibrium; in a vessel the contact solve corrects it. Returns the index of the
+    /// Improve the initial guess after actuation: bend the centreline at every joint of the
+    /// distal fine zone by the change of its rest turning between the old and the new
+    /// device states (shape moved with the material, rotation of the rest shape). In free
+    /// space this is the exact new equilibrium of a shaped tip; in a vessel the contact
+    /// solve corrects it. Returns the index of the
     /// first node that moved (the number of nodes if none did).
     pub fn prebend(
         &mut self,
@@ -480,9 +505,13 @@ impl Rod {
         let mut tb = std::mem::take(&mut self.turn_b);
         self.rest_turns(p, old.0, old.1, &mut ta);
         self.rest_turns(p, new.0, new.1, &mut tb);
+        // only within the distal fine zone: further back, turning a joint swings a long
+        // distal rod into the wall (the inner device moving inside the outer one changes the
+        // blended rest curvature there), and the solver does better from the unbent guess
+        let zone_from = self.s.last().copied().unwrap_or(0.0) - p.mesh.tip_zone_mm;
         let first = (0..n).find(|&k| {
             let d = [tb[k][0] - ta[k][0], tb[k][1] - ta[k][1]];
-            d[0] * d[0] + d[1] * d[1] > 1e-24
+            self.s[k] >= zone_from && d[0] * d[0] + d[1] * d[1] > 1e-24
         });
         let moved = match first {
             None => self.x.len(),

@@ -20,6 +20,17 @@ use crate::params::SimParams;
 use crate::rod::{Device, DeviceState, Loads, Rod, MIN_FREE_LENGTH_MM};
 use crate::solver::{Assembly, Solver};
 
+/// A substep that ends with an edge stretched or compressed by more than this fails: the
+/// devices are effectively inextensible, so such a state is no longer physical.
+const MAX_STRAIN: f64 = 0.3;
+
+/// A substep that ends with more unbalanced force than this (N) counts as jammed: the
+/// devices are not advanced further until the rod has relaxed.
+const JAM_RESIDUAL_N: f64 = 1e-2;
+
+/// A pre-bend that would put a node deeper than this into the wall is undone, mm.
+const PREBEND_MAX_PENETRATION_MM: f64 = 0.02;
+
 /// Where and in which direction the devices leave the guide catheter.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Insertion {
@@ -93,6 +104,14 @@ pub struct Sim {
     cath: DeviceState,
     loads: Loads,
     forces_n: Vec<DVec3>,
+    /// Positions before the pre-bend (scratch).
+    unbent: Vec<DVec3>,
+    /// Node abscissae and positions at the start of the substep (for a rollback).
+    backup_s: Vec<f64>,
+    backup_x: Vec<DVec3>,
+    /// The last substep ended far from equilibrium (residual above
+    /// `solver.recovery_residual_n`): insertion pauses until the rod has relaxed.
+    jammed: bool,
 }
 
 /// A stopwatch that only reads the clock when timings are on.
@@ -136,6 +155,10 @@ impl Sim {
             cath: DeviceState::default(),
             loads: Loads::default(),
             forces_n: Vec::new(),
+            jammed: false,
+            unbent: Vec::new(),
+            backup_s: Vec::new(),
+            backup_x: Vec::new(),
         };
         sim.reset(0.0, 0.0);
         Ok(sim)
@@ -154,6 +177,7 @@ impl Sim {
         };
         self.rod.clear();
         self.solver.clear();
+        self.jammed = false;
         self.refresh_outputs();
     }
 
@@ -231,11 +255,34 @@ impl Sim {
         let mut tip_max: f64 = 0.0;
         for _ in 0..p.solver.substeps {
             let mut watch = Watch::start(p.solver.timings);
+            self.backup_s.clone_from(&self.rod.s);
+            self.backup_x.clone_from(&self.rod.x);
+            let backup_dev = (self.wire, self.cath);
             self.apply_insertion(lumen, &a, dt);
             watch.lap(&mut stats.timings.insertion_s);
             let (iters, asm, converged) =
                 self.iterate(lumen, p.solver.iterations, &mut stats.timings)?;
-            let (iters, asm) = self.ensure_inside(lumen, iters, asm, &mut stats.timings)?;
+            let (iters, asm, rejected) =
+                match self.ensure_inside(lumen, iters, asm, &mut stats.timings) {
+                    Ok((i, a)) => (i, a, false),
+                    Err(SimError::NotConverged { iterations, .. }) => {
+                        // Stage 5: roll the substep back (no actuation this substep): the rod
+                        // returns to its last valid state and insertion pauses
+                        self.rod.s.clone_from(&self.backup_s);
+                        self.rod.x.clone_from(&self.backup_x);
+                        (self.wire, self.cath) = backup_dev;
+                        self.rod
+                            .update_properties(&p, &self.wire, &self.cath, &self.loads);
+                        self.rod.anchor.clone_from(&self.rod.x);
+                        self.solver.positions_changed();
+                        self.solver.query(&self.rod, lumen);
+                        self.rod.update_frames();
+                        let asm = self.solver.assemble(&self.rod, lumen, &p, false);
+                        stats.rejected_substeps += 1;
+                        (iterations, asm, true)
+                    }
+                    Err(e) => return Err(e),
+                };
             stats.substeps += 1;
             stats.iterations += iters;
             stats.converged_substeps += u32::from(converged);
@@ -245,6 +292,7 @@ impl Sim {
                 stats.penetration_mm.max(asm.penetration_mm)
             };
             stats.residual_n = asm.residual_n;
+            self.jammed = rejected || asm.residual_n > JAM_RESIDUAL_N;
             stats.contacts = asm.active;
             tip_max = tip_max.max(self.tip_force_n().length());
         }
@@ -271,20 +319,29 @@ impl Sim {
         let x = self.rod.x.clone();
         self.rod.anchor.extend_from_slice(&x);
         let mut t = StageTimings::default();
-        let (iters, asm, converged) = self.iterate(lumen, max_iterations, &mut t)?;
-        self.refresh_outputs();
-        if !converged {
-            return Err(SimError::NotConverged {
-                iterations: iters,
-                residual_n: asm.residual_n,
-                penetration_mm: asm.penetration_mm,
-            });
+        // rounds of iterations with frames refreshed at the start of each, until a round
+        // converges at once (the frames then belong to the equilibrium)
+        let mut total = 0;
+        loop {
+            let (iters, asm, converged) = self.iterate(lumen, max_iterations - total, &mut t)?;
+            total += iters;
+            if !converged || total >= max_iterations {
+                self.refresh_outputs();
+                return Err(SimError::NotConverged {
+                    iterations: total,
+                    residual_n: asm.residual_n,
+                    penetration_mm: asm.penetration_mm,
+                });
+            }
+            if iters <= 1 {
+                self.refresh_outputs();
+                return Ok(RelaxStats {
+                    iterations: total,
+                    residual_n: asm.residual_n,
+                    penetration_mm: asm.penetration_mm,
+                });
+            }
         }
-        Ok(RelaxStats {
-            iterations: iters,
-            residual_n: asm.residual_n,
-            penetration_mm: asm.penetration_mm,
-        })
     }
 
     /// Composite node positions, base to distal end, mm (borrowed, no copy).
@@ -383,9 +440,19 @@ impl Sim {
     /// tip material that starts outside the lumen back onto the wall.
     fn apply_insertion<L: Lumen + ?Sized>(&mut self, lumen: &L, a: &Action, dt: f64) {
         let p = &self.params;
+        // drive slip: a base that already pushes (pulls) with more than the slip force
+        // cannot advance (withdraw) the devices further
+        // (and a rod left far from equilibrium by the last substep — jammed in a dead end —
+        // is not pushed further until it has relaxed; withdrawing is always allowed)
+        let push = self.solver.base_force_n.dot(self.rod.dir);
+        let slip = p.max_push_force_n;
+        let jammed = self.jammed;
         let move_dev = |st: &mut DeviceState, act: &DeviceAction, max_len: f64| -> f64 {
             let old = st.length_mm;
-            st.length_mm = (old + act.translation_mm_s * dt).clamp(0.0, max_len);
+            let v = act.translation_mm_s;
+            let hold = (v > 0.0 && (push > slip || jammed)) || (v < 0.0 && push < -slip);
+            let v = if hold { 0.0 } else { v };
+            st.length_mm = (old + v * dt).clamp(0.0, max_len);
             st.rotation_rad += act.rotation_rad_s * dt;
             st.length_mm - old
         };
@@ -393,24 +460,41 @@ impl Sim {
         let dw = move_dev(&mut self.wire, &a.guidewire, p.guidewire.length_mm);
         let dc = move_dev(&mut self.cath, &a.catheter, p.catheter.length_mm);
         let first_new = self.rod.remesh(&self.wire, &self.cath, dw, dc, &p.mesh);
+        // the pre-bend helps a free shaped tip; where it would swing the rod into the wall
+        // (a tip in contact, the wire turning inside the catheter) it is undone
+        self.unbent.clear();
+        self.unbent.extend_from_slice(&self.rod.x);
         let first_bent = self
             .rod
             .prebend(p, (&old_w, &old_c), (&self.wire, &self.cath));
         self.rod
             .update_properties(p, &self.wire, &self.cath, &self.loads);
-        // new and re-bent nodes: keep them inside (one projection onto the wall)
-        for k in first_new.min(first_bent)..self.rod.x.len() {
+        let deep = |rod: &Rod, from: usize| {
+            (from.max(1)..rod.x.len()).any(|k| {
+                lumen.wall(rod.x[k]).signed_distance_mm + rod.radius[k] > PREBEND_MAX_PENETRATION_MM
+            })
+        };
+        if first_bent < self.rod.x.len() && deep(&self.rod, first_bent) {
+            self.rod.x.copy_from_slice(&self.unbent);
+        }
+        // a tip pushed head-on, deep into a wall (more than half its last edge), spreads the
+        // extra length over the rod instead; other new tip nodes in the wall are pulled
+        // onto it (the wall term of the energy does the rest)
+        let n = self.rod.edges();
+        if n >= 1 && first_new <= n && dw.max(dc) > 0.0 {
+            let w = lumen.wall(self.rod.x[n]);
+            if w.signed_distance_mm + self.rod.radius[n] > 0.5 * self.rod.rest_len[n - 1] {
+                self.rod.squeeze_into_old();
+            }
+        }
+        for k in first_new.max(1)..self.rod.x.len() {
             let w = lumen.wall(self.rod.x[k]);
             let g = w.signed_distance_mm + self.rod.radius[k];
             if g > 0.0 {
                 self.rod.x[k] -= w.normal * g;
             }
         }
-        if self.rod.x.len() > self.solver.contacts.len() {
-            self.solver
-                .contacts
-                .resize(self.rod.x.len(), Default::default());
-        }
+        self.solver.positions_changed();
     }
 
     /// Stage 3: Newton iterations until converged or `max_iters` spent. Returns the
@@ -428,19 +512,17 @@ impl Sim {
             let mut watch = Watch::start(p.solver.timings);
             self.solver.query(&self.rod, lumen);
             watch.lap(&mut t.wall_queries_s);
-            self.rod.update_frames();
+            // the Bishop frames are taken at the start and held through the iterations, so
+            // the iterations minimise one fixed energy (refreshing them every iteration
+            // made the iteration a fixed point that could cycle in contact)
+            if iters == 0 {
+                self.rod.update_frames();
+            }
             let more = iters < max_iters;
-            let asm = self.solver.assemble(&self.rod, &p, more);
+            let asm = self.solver.assemble(&self.rod, lumen, &p, more);
             watch.lap(&mut t.assembly_s);
             if !asm.residual_n.is_finite() || !asm.penetration_mm.is_finite() {
                 return Err(SimError::NonFinite("assembly"));
-            }
-            if iters > 0 && asm.max_strain > 0.5 {
-                return Err(SimError::NotConverged {
-                    iterations: iters,
-                    residual_n: asm.residual_n,
-                    penetration_mm: asm.penetration_mm,
-                });
             }
             let converged = asm.residual_n <= p.solver.tolerance_n
                 && last_step <= p.solver.step_tolerance_mm
@@ -449,14 +531,23 @@ impl Sim {
             if converged || !more {
                 return Ok((iters, asm, converged));
             }
-            last_step = self.solver.newton_step(&mut self.rod, &p)?;
+            let step = self.solver.newton_step(&mut self.rod, lumen, &p)?;
             watch.lap(&mut t.linear_solve_s);
             iters += 1;
+            match step {
+                Some(d) => last_step = d,
+                None => {
+                    // stalled: no descent left along the Newton direction; the final
+                    // assembly below reports the state as it is
+                    let asm = self.solver.assemble(&self.rod, lumen, &p, false);
+                    return Ok((iters, asm, false));
+                }
+            }
         }
     }
 
-    /// Stage 4: if a node is still deeper in the wall than allowed, spend the recovery
-    /// iterations; fail if that does not bring it out.
+    /// Stage 4: if a node is still deeper in the wall than allowed, or the rod is far from
+    /// equilibrium, spend the recovery iterations; fail if a node is still in the wall.
     fn ensure_inside<L: Lumen + ?Sized>(
         &mut self,
         lumen: &L,
@@ -465,11 +556,16 @@ impl Sim {
         t: &mut StageTimings,
     ) -> Result<(u32, Assembly), SimError> {
         let p = self.params;
-        if asm.penetration_mm <= p.solver.max_penetration_mm {
+        let bad = |a: &Assembly| {
+            a.penetration_mm > p.solver.max_penetration_mm
+                || a.residual_n > p.solver.recovery_residual_n
+                || a.max_strain > MAX_STRAIN
+        };
+        if !bad(&asm) {
             return Ok((iters, asm));
         }
         let (more, asm2, _) = self.iterate(lumen, p.solver.recovery_iterations, t)?;
-        if asm2.penetration_mm > p.solver.max_penetration_mm {
+        if asm2.penetration_mm > p.solver.max_penetration_mm || asm2.max_strain > MAX_STRAIN {
             return Err(SimError::NotConverged {
                 iterations: iters + more,
                 residual_n: asm2.residual_n,

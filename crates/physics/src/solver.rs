@@ -1,5 +1,5 @@
-//! The quasi-static rod solver: one Newton iteration at a time on the composite rod's
-//! energy, with hard wall contact and Coulomb friction.
+//! The quasi-static rod solver: Newton iterations on the composite rod's energy, with
+//! unilateral wall contact and Coulomb friction.
 //!
 //! **Energy.** For nodes x₀ … xₙ (x₀ the fixed insertion point, and a fixed ghost node
 //! behind it along the insertion direction, which clamps the base tangent):
@@ -8,18 +8,21 @@
 //!   Bishop frame of edge k−1, κ̄_k the blended rest curvature, K_k the summed E·I;
 //! - stretch, per edge: (E·A / 2ℓ)(|e| − ℓ)²: the devices' real axial stiffness, so they
 //!   are effectively inextensible (strain ≈ 10⁻⁴ at a millinewton);
-//! - dead loads (tests only), and the work of friction.
+//! - the wall: per node, a stiff compliant unilateral constraint ½·k_w·max(0, g)² on the
+//!   gap g = sd(x) + r (see [`crate::contact`]): its multiplier λ = k_w·g is the normal
+//!   force in newtons;
+//! - dead loads (tests only), and the friction potential of the substep.
 //!
 //! **Newton matrix.** Gauss–Newton for bending (Jᵀ·J with the frame held fixed over an
-//! iteration: always positive semi-definite), the exact stretch Hessian (including the
-//! negative geometric stiffness of compressed segments, so a pushed rod can find its
-//! buckled shape), the friction stiffness, and a small proximal term. It is block
-//! pentadiagonal (3×3 blocks), factorised as a band of half-width 8 in O(n).
+//! iteration: always positive semi-definite), the stretch Hessian (its negative geometric
+//! part optional), the wall (k_w·n·nᵀ plus λ times the wall's curvature across the rod),
+//! the friction stiffness. It is block pentadiagonal (3×3 blocks), factorised as a band of
+//! half-width 8 in O(n).
 //!
-//! **Constraints.** Active contact nodes have their normal motion prescribed (onto the
-//! linearised wall) by projection: A = S·H·S + (I − S), b = −S(∇E + H·z) + z, S = I − n·nᵀ
-//! on those nodes, z the prescribed normal motion. Their multipliers are read from the
-//! nonlinear residual at the next assembly (see [`crate::contact`]).
+//! **Globalisation.** A rotation-aware position update, a predictive contact pass (a node
+//! that the step drives into the wall gets its wall term in the matrix and the step is
+//! solved again) and a backtracking line search on the energy make every iteration a
+//! descent step, whatever the active contacts do.
 //!
 //! All buffers live in [`Solver`]; nothing is allocated per iteration once the largest
 //! rod has been seen.
@@ -28,22 +31,34 @@ use anatomy::Lumen;
 use glam::DVec3;
 
 use crate::band::Band;
-use crate::contact::{activate, friction, gap_mm, NodeContact};
+use crate::contact::{friction, friction_potential, gap_mm, NodeContact};
 use crate::error::SimError;
 use crate::params::SimParams;
 use crate::rod::Rod;
 
+/// Probe distance for the wall curvature across the rod at contact nodes, mm.
+const WALL_CURVATURE_PROBE_MM: f64 = 0.05;
+
+/// Free nodes closer than this to the wall enter the predictive contact set, mm.
+const NEAR_WALL_MM: f64 = 0.1;
+
+/// Most damping increases (×8 each) per Newton step before giving up.
+const MAX_DAMPING_TRIES: u32 = 12;
+
+/// Damping after a first rejected step, N/mm (about the bending stiffness of a long shaft
+/// segment); it grows ×8 per rejection, up to ~10⁴ N/mm: a tiny gradient step.
+const MIN_REJECT_DAMPING_N_PER_MM: f64 = 1e-3;
+
 /// What one assembly found.
 #[derive(Clone, Copy, Debug, Default)]
 pub(crate) struct Assembly {
-    /// Largest unbalanced force on a free node (normal components of held nodes
-    /// excluded: those are the multipliers), N.
+    /// Largest unbalanced force on a free node, N.
     pub residual_n: f64,
     /// Deepest penetration of the rod surface into the wall, mm (≤ 0: none).
     pub penetration_mm: f64,
-    /// The set of held nodes differs from the previous assembly's.
+    /// The set of nodes in contact differs from the previous assembly's.
     pub active_changed: bool,
-    /// Number of held nodes.
+    /// Number of nodes in contact.
     pub active: usize,
     /// Largest relative stretch |ℓ − ℓ₀| / ℓ₀ of an edge.
     pub max_strain: f64,
@@ -53,16 +68,27 @@ pub(crate) struct Assembly {
 #[derive(Clone, Debug, Default)]
 pub(crate) struct Solver {
     h: Band,
-    a: Band,
+    h0: Band,
+    factor: Band,
+    grad0: Vec<f64>,
     grad: Vec<f64>,
     rhs: Vec<f64>,
-    z: Vec<f64>,
-    hz: Vec<f64>,
     /// Contact state per node (index 0, the fixed base, is never in contact).
     pub contacts: Vec<NodeContact>,
     prev_active: Vec<bool>,
+    trial: Vec<DVec3>,
+    trial_gap: Vec<f64>,
+    trial_normal: Vec<DVec3>,
+    predicted: Vec<bool>,
+    released: Vec<bool>,
+    pin_normal: Vec<DVec3>,
+    pin_gap: Vec<f64>,
+    /// The wall samples in `contacts` belong to the current positions.
+    query_valid: bool,
     /// Force of the clamp (insertion base) on the rod, N, from the latest assembly.
     pub base_force_n: DVec3,
+    /// Levenberg–Marquardt damping, N/mm (adapted step by step).
+    damping: f64,
 }
 
 #[inline]
@@ -111,30 +137,27 @@ fn transpose(a: &[[f64; 3]; 3]) -> [[f64; 3]; 3] {
     m
 }
 
-/// S·M·S' for projections S = I − n nᵀ (or I when `n` is None).
-fn project_block(m: &[[f64; 3]; 3], np: Option<DVec3>, nq: Option<DVec3>) -> [[f64; 3]; 3] {
-    let mut r = *m;
-    if let Some(n) = np {
-        // rows: r ← (I − n nᵀ) r
-        let n = n.to_array();
-        for j in 0..3 {
-            let d = n[0] * r[0][j] + n[1] * r[1][j] + n[2] * r[2][j];
-            for i in 0..3 {
-                r[i][j] -= n[i] * d;
-            }
-        }
-    }
-    if let Some(n) = nq {
-        // columns: r ← r (I − n nᵀ)
-        let n = n.to_array();
-        for row in r.iter_mut() {
-            let d = row[0] * n[0] + row[1] * n[1] + row[2] * n[2];
-            for j in 0..3 {
-                row[j] -= d * n[j];
-            }
-        }
-    }
-    r
+/// Curvature components (κ1, κ2) = κb·(m1, m2) of a joint between edges e1 and e2, with
+/// their gradients with respect to e1 (c1, c2) and e2 (d1, d2); κb = 2·e1×e2 / (|e1||e2| +
+/// e1·e2), frames held fixed.
+#[inline]
+fn curvature_grads(
+    e1: DVec3,
+    e2: DVec3,
+    m1: DVec3,
+    m2: DVec3,
+) -> (f64, f64, DVec3, DVec3, DVec3, DVec3) {
+    let (l1, l2) = (e1.length(), e2.length());
+    let d = (l1 * l2 + e1.dot(e2)).max(1e-9 * l1 * l2);
+    let kb = e1.cross(e2) * (2.0 / d);
+    let (k1, k2) = (kb.dot(m1), kb.dot(m2));
+    let w = e1 * (l2 / l1) + e2;
+    let v = e2 * (l1 / l2) + e1;
+    let c1 = (e2.cross(m1) * 2.0 - w * k1) / d;
+    let c2 = (e2.cross(m2) * 2.0 - w * k2) / d;
+    let d1 = (e1.cross(m1) * -2.0 - v * k1) / d;
+    let d2 = (e1.cross(m2) * -2.0 - v * k2) / d;
+    (k1, k2, c1, c2, d1, d2)
 }
 
 impl Solver {
@@ -148,13 +171,24 @@ impl Solver {
     pub fn clear(&mut self) {
         self.contacts.clear();
         self.prev_active.clear();
+        self.query_valid = false;
         self.base_force_n = DVec3::ZERO;
     }
 
-    /// Query the wall at every free node: gaps and normals.
+    /// The nodes moved or were re-meshed: the wall samples no longer apply.
+    pub fn positions_changed(&mut self) {
+        self.query_valid = false;
+    }
+
+    /// Query the wall at every free node (gaps and normals), unless the latest Newton step
+    /// already did so at these positions.
     pub fn query<L: Lumen + ?Sized>(&mut self, rod: &Rod, lumen: &L) {
         let nodes = rod.x.len();
         self.size(nodes);
+        if self.query_valid {
+            return;
+        }
+        self.query_valid = true;
         for k in 1..nodes {
             let w = lumen.wall(rod.x[k]);
             let c = &mut self.contacts[k];
@@ -164,8 +198,14 @@ impl Solver {
     }
 
     /// Assemble the gradient (and, with `hessian`, the Newton matrix) at the current
-    /// positions, decide the held nodes and their multipliers and friction forces.
-    pub fn assemble(&mut self, rod: &Rod, p: &SimParams, hessian: bool) -> Assembly {
+    /// positions, with the wall and friction forces of every node.
+    pub fn assemble<L: Lumen + ?Sized>(
+        &mut self,
+        rod: &Rod,
+        lumen: &L,
+        p: &SimParams,
+        hessian: bool,
+    ) -> Assembly {
         let n = rod.edges();
         let nd = 3 * n;
         self.size(n + 1);
@@ -200,16 +240,7 @@ impl Solver {
             } else {
                 (rod.m1[i - 1], rod.m2[i - 1])
             };
-            let (l1, l2) = (e1.length(), e2.length());
-            let d = (l1 * l2 + e1.dot(e2)).max(1e-9 * l1 * l2);
-            let kb = e1.cross(e2) * (2.0 / d);
-            let (k1, k2) = (kb.dot(m1), kb.dot(m2));
-            let w = e1 * (l2 / l1) + e2;
-            let v = e2 * (l1 / l2) + e1;
-            let c1 = (e2.cross(m1) * 2.0 - w * k1) / d;
-            let c2 = (e2.cross(m2) * 2.0 - w * k2) / d;
-            let d1 = (e1.cross(m1) * -2.0 - v * k1) / d;
-            let d2 = (e1.cross(m2) * -2.0 - v * k2) / d;
+            let (k1, k2, c1, c2, d1, d2) = curvature_grads(e1, e2, m1, m2);
             let kk = rod.bend_k[i];
             let [rk1, rk2] = rod.rest_kappa[i];
             let (r1, r2) = (k1 - rk1, k2 - rk2);
@@ -220,9 +251,39 @@ impl Solver {
             add_node(grad, ii, g1 - g2);
             add_node(grad, ii + 1, g2);
             if hessian {
-                let h11 = madd(&outer(c1, c1), &outer(c2, c2), kk, kk);
-                let h12 = madd(&outer(c1, d1), &outer(c2, d2), kk, kk);
-                let h22 = madd(&outer(d1, d1), &outer(d2, d2), kk, kk);
+                let mut h11 = madd(&outer(c1, c1), &outer(c2, c2), kk, kk);
+                let mut h12 = madd(&outer(c1, d1), &outer(c2, d2), kk, kk);
+                let mut h22 = madd(&outer(d1, d1), &outer(d2, d2), kk, kk);
+                if p.solver.exact_bending_hessian && (r1 != 0.0 || r2 != 0.0) {
+                    // r·∇²κ by forward differences of the analytic curvature gradients
+                    // (Gauss–Newton drops it; it matters when the rod is held far from its
+                    // rest shape, e.g. a shaped tip pressed on a wall)
+                    let base_g = [c1 * r1 + c2 * r2, d1 * r1 + d2 * r2];
+                    let mut m = [[0.0; 6]; 6];
+                    for j in 0..6 {
+                        let (mut f1, mut f2) = (e1, e2);
+                        let h = 1e-7 * if j < 3 { e1.length() } else { e2.length() };
+                        if j < 3 {
+                            f1[j] += h;
+                        } else {
+                            f2[j - 3] += h;
+                        }
+                        let (_, _, pc1, pc2, pd1, pd2) = curvature_grads(f1, f2, m1, m2);
+                        let ga = (pc1 * r1 + pc2 * r2 - base_g[0]) / h;
+                        let gb = (pd1 * r1 + pd2 * r2 - base_g[1]) / h;
+                        for a in 0..3 {
+                            m[a][j] = ga[a];
+                            m[a + 3][j] = gb[a];
+                        }
+                    }
+                    for a in 0..3 {
+                        for b in 0..3 {
+                            h11[a][b] += 0.5 * kk * (m[a][b] + m[b][a]);
+                            h12[a][b] += 0.5 * kk * (m[a][b + 3] + m[b + 3][a]);
+                            h22[a][b] += 0.5 * kk * (m[a + 3][b + 3] + m[b + 3][a + 3]);
+                        }
+                    }
+                }
                 let h21 = transpose(&h12);
                 let b_next = i; // block of node i+1
                 if i >= 2 {
@@ -288,120 +349,270 @@ impl Solver {
         }
         self.base_force_n = base;
 
-        // contact: held nodes, multipliers, friction
+        // wall contact and friction
         let s = &p.solver;
+        let kw = s.wall_stiffness_n_per_mm;
         let mut asm = Assembly {
             max_strain,
-            penetration_mm: f64::NEG_INFINITY,
+            penetration_mm: if n == 0 { 0.0 } else { f64::NEG_INFINITY },
             ..Assembly::default()
         };
         for k in 1..=n {
             let b = k - 1;
             let c = &mut self.contacts[k];
             asm.penetration_mm = asm.penetration_mm.max(c.gap_mm);
-            let g = v3(grad, b);
-            match activate(c.gap_mm, c.normal, g, s.contact_margin_mm) {
-                Some(lambda) => {
-                    c.active = true;
-                    c.lambda_n = lambda.max(0.0);
-                    let (f, kf) = friction(
-                        rod.x[k] - rod.anchor[k],
-                        c.normal,
-                        c.lambda_n,
-                        p.friction,
-                        s.stick_stiffness_n_per_mm,
-                    );
-                    c.friction_n = f;
-                    add3(grad, b, -f);
-                    if hessian {
-                        self.h.add_block(b, b, &kf);
+            c.active = c.gap_mm > 0.0;
+            if c.active {
+                c.lambda_n = kw * c.gap_mm;
+                add3(grad, b, c.normal * c.lambda_n);
+                let (f, kf) = friction(
+                    rod.x[k] - rod.anchor[k],
+                    c.normal,
+                    c.lambda_n,
+                    p.friction,
+                    s.stick_stiffness_n_per_mm,
+                );
+                c.friction_n = f;
+                add3(grad, b, -f);
+                if hessian {
+                    let nn = outer(c.normal, c.normal);
+                    self.h.add_block(b, b, &madd(&nn, &kf, kw, 1.0));
+                    // curvature of the wall across the rod (λ·∇²sd): without it a node on a
+                    // tube's concave wall creeps along it over many iterations
+                    let t = (rod.x[k] - rod.x[k - 1]).normalize_or(rod.dir);
+                    let across = c.normal.cross(t);
+                    if across.length_squared() > 1e-12 {
+                        let across = across.normalize();
+                        let h = WALL_CURVATURE_PROBE_MM;
+                        let n2 = lumen.wall(rod.x[k] + across * h).normal;
+                        let curv = across.dot(n2 - c.normal) / h;
+                        if curv > 0.0 {
+                            let m = outer(across, across);
+                            self.h
+                                .add_block(b, b, &madd(&m, &m, c.lambda_n * curv, 0.0));
+                        }
                     }
-                    asm.active += 1;
                 }
-                None => {
-                    c.active = false;
-                    c.lambda_n = 0.0;
-                    c.friction_n = DVec3::ZERO;
-                }
+                asm.active += 1;
+            } else {
+                c.lambda_n = 0.0;
+                c.friction_n = DVec3::ZERO;
             }
             if c.active != self.prev_active[k] {
                 asm.active_changed = true;
             }
             self.prev_active[k] = c.active;
-            let mut r = v3(grad, b);
-            if c.active {
-                r -= c.normal * c.normal.dot(r);
-            }
-            asm.residual_n = asm.residual_n.max(r.length());
-        }
-        if n == 0 {
-            asm.penetration_mm = 0.0;
-        }
-        if hessian && s.damping_n_per_mm > 0.0 {
-            for r in 0..nd {
-                self.h.add_lower(r, r, s.damping_n_per_mm);
-            }
+            asm.residual_n = asm.residual_n.max(v3(grad, b).length());
         }
         asm
     }
 
-    /// Solve the projected Newton system of the latest assembly (which must have been
-    /// made with `hessian = true`) and move the nodes (step limited to `max_step_mm`).
-    /// Returns the largest node displacement of the step, mm.
-    pub fn newton_step(&mut self, rod: &mut Rod, p: &SimParams) -> Result<f64, SimError> {
+    /// The energy at positions `x` with wall gaps `gaps` (the line search's merit): bending
+    /// with the Bishop frames of the latest assembly held fixed (the energy whose gradient
+    /// was assembled), stretch, wall, minus the work of the dead loads, plus the friction
+    /// potential of the contact nodes (with their λ_n held fixed), N·mm.
+    fn merit(&self, rod: &Rod, x: &[DVec3], gaps: &[f64], p: &SimParams) -> f64 {
         let n = rod.edges();
-        let nd = 3 * n;
+        let mut e = 0.0;
+        for i in 0..n {
+            let e1 = if i == 0 {
+                rod.dir * rod.rest_len[0]
+            } else {
+                x[i] - x[i - 1]
+            };
+            let e2 = x[i + 1] - x[i];
+            let (m1, m2) = if i == 0 {
+                (rod.u0, rod.v0)
+            } else {
+                (rod.m1[i - 1], rod.m2[i - 1])
+            };
+            let (l1, l2) = (e1.length(), e2.length());
+            let d = (l1 * l2 + e1.dot(e2)).max(1e-9 * l1 * l2);
+            let kb = e1.cross(e2) * (2.0 / d);
+            let r1 = kb.dot(m1) - rod.rest_kappa[i][0];
+            let r2 = kb.dot(m2) - rod.rest_kappa[i][1];
+            e += 0.5 * rod.bend_k[i] * (r1 * r1 + r2 * r2);
+            let dl = l2 - rod.rest_len[i];
+            e += 0.5 * rod.axial_k[i] * dl * dl;
+        }
+        let kw = p.solver.wall_stiffness_n_per_mm;
+        for j in 1..=n {
+            e -= rod.ext[j].dot(x[j]);
+            let g = gaps[j].max(0.0);
+            e += 0.5 * kw * g * g;
+            let c = &self.contacts[j];
+            if c.lambda_n > 0.0 {
+                e += friction_potential(
+                    x[j] - rod.anchor[j],
+                    c.normal,
+                    c.lambda_n,
+                    p.friction,
+                    p.solver.stick_stiffness_n_per_mm,
+                );
+            }
+        }
+        e
+    }
+
+    /// One damped Newton (Levenberg–Marquardt) step from the latest assembly (made with
+    /// `hessian = true`); moves the nodes.
+    ///
+    /// For a damping c the step solves (H + c·I + pins)·dx = −∇E − pins, limited to
+    /// `max_step_mm`. Pins (predictive contact, a primal–dual active set on the linearised
+    /// wall): a free node that the step drives into the wall is pinned there with
+    /// ½·k_w·(g₀ + n·Δx)², n and g₀ taken from the wall plane the trial met; a pinned node
+    /// whose linearised gap ends inside (the pin would pull it) is released; repeated until
+    /// the set settles. The step is kept if it lowers the energy (the merit); otherwise c
+    /// grows and the step is solved again (the step shrinks and turns toward the
+    /// gradient). c shrinks after each success, so free rods converge as Newton does. The
+    /// wall samples at the accepted positions are kept for the next assembly. Returns the
+    /// largest node displacement, mm, or None when no damping found a lower energy.
+    pub fn newton_step<L: Lumen + ?Sized>(
+        &mut self,
+        rod: &mut Rod,
+        lumen: &L,
+        p: &SimParams,
+    ) -> Result<Option<f64>, SimError> {
+        let n = rod.edges();
         if n == 0 {
-            return Ok(0.0);
+            return Ok(Some(0.0));
         }
-        // prescribed normal motion of held nodes: onto the linearised wall
-        self.z.clear();
-        self.z.resize(nd, 0.0);
+        let s = &p.solver;
+        self.trial_gap.clear();
+        self.trial_gap.push(0.0);
         for k in 1..=n {
-            let c = &self.contacts[k];
-            if c.active {
-                add3(&mut self.z, k - 1, c.normal * -c.gap_mm);
-            }
+            self.trial_gap.push(self.contacts[k].gap_mm);
         }
-        self.hz.clear();
-        self.hz.resize(nd, 0.0);
-        self.h.mul(&self.z, &mut self.hz);
-        self.rhs.clear();
-        self.rhs.resize(nd, 0.0);
-        for k in 1..=n {
-            let b = k - 1;
-            let c = &self.contacts[k];
-            let mut r = -(v3(&self.grad, b) + v3(&self.hz, b));
-            if c.active {
-                r -= c.normal * c.normal.dot(r);
-                r += v3(&self.z, b);
-            }
-            self.rhs[3 * b] = r.x;
-            self.rhs[3 * b + 1] = r.y;
-            self.rhs[3 * b + 2] = r.z;
-        }
-        // A = S H S + (I − S)
-        self.a.copy_from(&self.h);
-        let normal_of = |k: usize| {
-            let c = &self.contacts[k];
-            c.active.then_some(c.normal)
-        };
-        for pb in 0..n {
-            let np = normal_of(pb + 1);
-            for qb in pb.saturating_sub(2)..=pb {
-                let nq = normal_of(qb + 1);
-                if np.is_none() && nq.is_none() {
-                    continue;
+        let gaps0 = std::mem::take(&mut self.trial_gap);
+        let m0 = self.merit(rod, &rod.x, &gaps0, p);
+        self.trial_gap = gaps0;
+        self.grad0.clear();
+        self.grad0.extend_from_slice(&self.grad);
+        self.h0.copy_from(&self.h);
+        self.predicted.clear();
+        self.predicted.resize(n + 1, false);
+        self.pin_normal.resize(n + 1, DVec3::ZERO);
+        self.pin_gap.resize(n + 1, 0.0);
+        let kw = s.wall_stiffness_n_per_mm;
+        for _try in 0..MAX_DAMPING_TRIES {
+            self.released.clear();
+            self.released.resize(n + 1, false);
+            let mut passes = 0;
+            let (mut max_d, mut alpha);
+            loop {
+                self.h.copy_from(&self.h0);
+                self.grad.copy_from_slice(&self.grad0);
+                for k in 1..=n {
+                    if self.predicted[k] {
+                        let nrm = self.pin_normal[k];
+                        let nn = outer(nrm, nrm);
+                        self.h.add_block(k - 1, k - 1, &madd(&nn, &nn, kw, 0.0));
+                        add3(&mut self.grad, k - 1, nrm * (kw * self.pin_gap[k]));
+                    }
                 }
-                let m = project_block(&self.h.block(pb, qb), np, nq);
-                self.a.set_block(pb, qb, &m);
+                if self.damping > 0.0 {
+                    for r in 0..3 * n {
+                        self.h.add_lower(r, r, self.damping);
+                    }
+                }
+                max_d = self.solve_linear(n)?;
+                alpha = if max_d > s.max_step_mm {
+                    s.max_step_mm / max_d
+                } else {
+                    1.0
+                };
+                if passes >= s.contact_passes {
+                    break;
+                }
+                // the linearised wall of the free nodes near it (current normal and gap)
+                let mut changed = false;
+                for k in 1..=n {
+                    let c = &self.contacts[k];
+                    if c.active || c.gap_mm < -NEAR_WALL_MM {
+                        continue;
+                    }
+                    let lin = c.gap_mm + c.normal.dot(v3(&self.rhs, k - 1));
+                    if self.predicted[k] {
+                        if lin < 0.0 {
+                            self.predicted[k] = false;
+                            self.released[k] = true;
+                            changed = true;
+                        }
+                    } else if !self.released[k] && lin > 0.0 {
+                        self.predicted[k] = true;
+                        self.pin_normal[k] = c.normal;
+                        self.pin_gap[k] = c.gap_mm;
+                        changed = true;
+                    }
+                }
+                if !changed {
+                    break;
+                }
+                passes += 1;
             }
-            if let Some(nn) = np {
-                self.a.add_block(pb, pb, &outer(nn, nn));
+            self.trial_positions(rod, alpha);
+            self.trial_gap.resize(n + 1, 0.0);
+            self.trial_normal.resize(n + 1, DVec3::ZERO);
+            for k in 1..=n {
+                let w = lumen.wall(self.trial[k]);
+                self.trial_gap[k] = gap_mm(&w, rod.radius[k]);
+                self.trial_normal[k] = w.normal;
             }
+            // Second-order correction: a node in contact that slides along a curved wall
+            // leaves the wall's tangent plane (by δ²/2R); the Newton model assumed the plane.
+            // Put it back at the gap the model predicted, along the trial's normal, so the
+            // step follows the wall.
+            for k in 1..=n {
+                let c = &self.contacts[k];
+                let model = if c.active {
+                    c.gap_mm + alpha * c.normal.dot(v3(&self.rhs, k - 1))
+                } else if self.predicted[k] {
+                    self.pin_gap[k] + alpha * self.pin_normal[k].dot(v3(&self.rhs, k - 1))
+                } else {
+                    continue;
+                };
+                let excess = self.trial_gap[k] - model.max(0.0);
+                if excess > 0.0 {
+                    self.trial[k] -= self.trial_normal[k] * excess;
+                    let w = lumen.wall(self.trial[k]);
+                    self.trial_gap[k] = gap_mm(&w, rod.radius[k]);
+                    self.trial_normal[k] = w.normal;
+                }
+            }
+            let m_trial = self.merit(rod, &self.trial, &self.trial_gap, p);
+            let accept = max_d * alpha <= 1e-9 || m_trial <= m0 + 1e-14 * (1.0 + m0.abs());
+            if accept {
+                self.damping = (self.damping / 10.0).max(s.damping_n_per_mm);
+                if self.damping < 1e-9 {
+                    self.damping = s.damping_n_per_mm;
+                }
+                std::mem::swap(&mut rod.x, &mut self.trial);
+                for k in 1..=n {
+                    let c = &mut self.contacts[k];
+                    c.gap_mm = self.trial_gap[k];
+                    c.normal = self.trial_normal[k];
+                }
+                self.query_valid = true;
+                return Ok(Some(max_d * alpha));
+            }
+            self.damping = (self.damping * 8.0).max(MIN_REJECT_DAMPING_N_PER_MM);
         }
-        self.a.factor_modified(1e-12, 1e-300);
-        self.a.solve_factored(&mut self.rhs);
+        // no damping found a lower energy: keep the positions
+        self.grad.copy_from_slice(&self.grad0);
+        Ok(None)
+    }
+
+    /// Solve H·dx = −∇E; dx is left in `rhs`. Returns the largest node displacement, mm.
+    fn solve_linear(&mut self, n: usize) -> Result<f64, SimError> {
+        let nd = 3 * n;
+        self.rhs.clear();
+        self.rhs.extend(self.grad[..nd].iter().map(|g| -g));
+        // the matrix is kept: the predictive pass adds to it and solves again
+        let mut a = std::mem::take(&mut self.factor);
+        a.copy_from(&self.h);
+        a.factor_modified(1e-12, 1e-300, 1.0);
+        a.solve_factored(&mut self.rhs);
+        self.factor = a;
         let mut max_d: f64 = 0.0;
         for b in 0..n {
             let d = v3(&self.rhs, b);
@@ -410,22 +621,22 @@ impl Solver {
             }
             max_d = max_d.max(d.length());
         }
-        let alpha = if max_d > p.solver.max_step_mm {
-            p.solver.max_step_mm / max_d
-        } else {
-            1.0
-        };
-        // Rotation-aware update: each edge turns by the angle its transverse change implies
-        // (exponential map) and changes length by its axial change; positions are rebuilt
-        // from the base. To first order this is x += α·dx, but a large rotation stays a
-        // rotation instead of stretching the edge along its tangent (which would stall
-        // Newton on the stiff axial term).
-        let mut prev_new = rod.x[0];
-        let mut prev_old = rod.x[0];
+        Ok(max_d)
+    }
+
+    /// Rotation-aware update into `trial`: each edge turns by the angle its transverse
+    /// change implies (exponential map) and changes length by its axial change; positions
+    /// are rebuilt from the base. To first order this is x + α·dx, but a large rotation
+    /// stays a rotation instead of stretching the edge along its tangent (which would
+    /// stall Newton on the stiff axial term).
+    fn trial_positions(&mut self, rod: &Rod, alpha: f64) {
+        let n = rod.edges();
+        self.trial.clear();
+        self.trial.push(rod.x[0]);
         let mut prev_d = DVec3::ZERO;
         for k in 1..=n {
             let d = v3(&self.rhs, k - 1) * alpha;
-            let e = rod.x[k] - prev_old;
+            let e = rod.x[k] - rod.x[k - 1];
             let l = e.length();
             let eh = e / l;
             let de = d - prev_d;
@@ -437,12 +648,10 @@ impl Solver {
             } else {
                 (e + perp).normalize()
             };
-            prev_old = rod.x[k];
             prev_d = d;
-            rod.x[k] = prev_new + dir * (l + ax);
-            prev_new = rod.x[k];
+            let prev = self.trial[k - 1];
+            self.trial.push(prev + dir * (l + ax));
         }
-        Ok(max_d * alpha)
     }
 
     /// Residual force check helper for tests: the gradient at free node `k`, N.
@@ -475,13 +684,11 @@ mod tests {
         let mut rod = Rod::new(DVec3::ZERO, DVec3::Z);
         rod.lay_straight(12.0, &p.mesh);
         rod.update_properties(&p, &wire, &cath, &Loads::default());
-        for (k, x) in rod.x.iter_mut().enumerate().skip(1) {
+        // perturb the edge directions (lengths kept: a bent, unloaded wire)
+        for k in 1..rod.x.len() {
             let t = k as f64;
-            *x += DVec3::new(
-                0.05 * (t * 1.3).sin(),
-                0.04 * (t * 0.7).cos(),
-                0.01 * (t * 2.1).sin(),
-            ) * t.sqrt();
+            let d = DVec3::new(0.15 * (t * 1.3).sin(), 0.12 * (t * 0.7).cos(), 1.0).normalize();
+            rod.x[k] = rod.x[k - 1] + d * rod.rest_len[k - 1];
         }
         rod.update_frames();
         let energy = |rod: &Rod| -> f64 {
@@ -509,7 +716,7 @@ mod tests {
         };
         let mut solver = Solver::default();
         solver.query(&rod, &FreeSpace);
-        solver.assemble(&rod, &p, true);
+        solver.assemble(&rod, &FreeSpace, &p, true);
         let h = 1e-6;
         for k in [1, 5, 9, rod.edges()] {
             let mut fd = [0.0; 3];
@@ -531,17 +738,19 @@ mod tests {
         }
         // the Newton matrix is symmetric positive definite here (no compression): a Newton
         // step from a perturbed state reduces the energy
-        // Newton steps from the perturbed state decrease the energy toward equilibrium
-        // (here the rest shape: free space, no loads); the perturbation is large (strains
-        // of several %), so allow the first steps to overshoot.
+        // Newton steps from the perturbed state reach equilibrium (here the rest shape: free
+        // space, no loads).
         let e0 = energy(&rod);
         for _ in 0..30 {
-            solver.newton_step(&mut rod, &p).unwrap();
+            solver
+                .newton_step(&mut rod, &FreeSpace, &p)
+                .unwrap()
+                .unwrap();
             rod.update_frames();
             solver.query(&rod, &FreeSpace);
-            solver.assemble(&rod, &p, true);
+            solver.assemble(&rod, &FreeSpace, &p, true);
         }
-        let a = solver.assemble(&rod, &p, true);
+        let a = solver.assemble(&rod, &FreeSpace, &p, true);
         assert!(energy(&rod) < 1e-20 * e0, "{} vs {e0}", energy(&rod));
         assert!(a.residual_n < 1e-12, "{}", a.residual_n);
     }

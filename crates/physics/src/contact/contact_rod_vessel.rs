@@ -1,19 +1,20 @@
 //! Rod node against a rigid vessel wall: unilateral contact and Coulomb friction.
 //!
-//! **Normal contact is a hard constraint.** A node of contact radius r must satisfy
-//! g = sd(x) + r ≤ 0. An active node has its normal displacement *prescribed* in the Newton
-//! step (onto the linearised wall), so its normal equation leaves the system and its
-//! multiplier is the normal component of the unbalanced elastic force there:
-//! λ_n = −n·∇E ≥ 0 (N). A node whose multiplier turns negative (the wall would have to
-//! pull) is released; a node that penetrates is activated. At convergence these are the
-//! exact Lagrange multipliers of the constrained minimum — forces in newtons, not
-//! penalties.
+//! **Normal contact is a stiff compliant constraint** (XPBD's view of a constraint with
+//! compliance α = 1/k_w): a node of contact radius r has the gap g = sd(x) + r, and while
+//! g > 0 the wall pushes it back with λ_n = k_w·g along the inward normal. λ_n is the
+//! constraint's multiplier and the contact force in newtons; with the default k_w =
+//! 100 N/mm the rod surface sits 10⁻⁵ mm in the wall per millinewton, far inside the
+//! issue's 0.05 mm. The compliant form keeps the energy smooth enough for Newton with a
+//! line search, which an active set of hard constraints did not (it cycled at creases and
+//! stalled at corners of the lumen).
 //!
 //! **Friction is a return mapping onto the Coulomb cone.** The tangential slip u is the
 //! material's motion over the substep (node minus anchor, projected on the wall). The
 //! trial stick force −k·u (a stiff compliant stick constraint) is kept if it lies inside
 //! the cone |f_t| ≤ μ·λ_n; otherwise it is projected onto the cone, f_t = −μ·λ_n·û: the
-//! tangential multiplier clipped to μ·λ_n, opposing the sliding direction.
+//! tangential multiplier clipped to μ·λ_n, opposing the sliding direction. Its potential
+//! (for the line search) is the Huber function of |u|.
 
 use anatomy::WallSample;
 use glam::DVec3;
@@ -21,13 +22,13 @@ use glam::DVec3;
 /// Contact state of one node after the latest assembly.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub(crate) struct NodeContact {
-    /// Node held on the wall in this iteration.
+    /// In contact (gap > 0).
     pub active: bool,
     /// g = signed distance + contact radius, mm (> 0: the rod surface is in the wall).
     pub gap_mm: f64,
     /// Outward wall normal at the node.
     pub normal: DVec3,
-    /// Normal multiplier λ_n ≥ 0, N (0 when inactive).
+    /// Normal multiplier λ_n = k_w·max(0, g), N.
     pub lambda_n: f64,
     /// Friction force of the wall on the node, N (tangential).
     pub friction_n: DVec3,
@@ -45,22 +46,6 @@ impl NodeContact {
 #[inline]
 pub(crate) fn gap_mm(w: &WallSample, radius_mm: f64) -> f64 {
     w.signed_distance_mm + radius_mm
-}
-
-/// Decide whether a node is held on the wall, given its gap, the wall normal and the
-/// gradient of the elastic energy at the node (N). Returns the multiplier estimate
-/// λ_n = −n·∇E when active.
-#[inline]
-pub(crate) fn activate(gap_mm: f64, normal: DVec3, grad_n: DVec3, margin_mm: f64) -> Option<f64> {
-    if gap_mm <= -margin_mm {
-        return None;
-    }
-    let lambda = -normal.dot(grad_n);
-    if gap_mm > 0.0 || lambda > 0.0 {
-        Some(lambda)
-    } else {
-        None
-    }
 }
 
 /// Coulomb friction on a contact node by return mapping. `slip_mm` is the material's
@@ -107,25 +92,30 @@ pub(crate) fn friction(
     }
 }
 
+/// The potential of [`friction`] at slip `slip_mm` (λ_n held fixed), N·mm: ½·k·|u|² inside
+/// the cone, μλ·|u| − (μλ)²/(2k) on it.
+pub(crate) fn friction_potential(
+    slip_mm: DVec3,
+    normal: DVec3,
+    lambda_n: f64,
+    mu: f64,
+    k_stick: f64,
+) -> f64 {
+    let limit = mu * lambda_n.max(0.0);
+    if limit <= 0.0 || k_stick <= 0.0 {
+        return 0.0;
+    }
+    let u = (slip_mm - normal * normal.dot(slip_mm)).length();
+    if k_stick * u <= limit {
+        0.5 * k_stick * u * u
+    } else {
+        limit * u - 0.5 * limit * limit / k_stick
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn activation_follows_gap_and_multiplier_sign() {
-        let n = DVec3::X;
-        // pressed outward (gradient points inward: the elastic force pushes out)
-        assert_eq!(
-            activate(0.0, n, DVec3::new(-2e-3, 0.0, 0.0), 0.01),
-            Some(2e-3)
-        );
-        // pulled away from the wall and not penetrating: released
-        assert_eq!(activate(-0.001, n, DVec3::new(1e-3, 0.0, 0.0), 0.01), None);
-        // penetrating: always held, even if pulled inward
-        assert!(activate(0.02, n, DVec3::new(1e-3, 0.0, 0.0), 0.01).is_some());
-        // far from the wall
-        assert_eq!(activate(-0.5, n, DVec3::new(-1.0, 0.0, 0.0), 0.01), None);
-    }
 
     #[test]
     fn friction_sticks_inside_the_cone_and_slides_on_it() {
@@ -147,5 +137,22 @@ mod tests {
         assert!(ka.abs() < 1e-15);
         // no normal force, no friction
         assert_eq!(friction(DVec3::X, n, 0.0, 0.1, 10.0).0, DVec3::ZERO);
+    }
+
+    #[test]
+    fn friction_force_is_minus_the_gradient_of_its_potential() {
+        let n = DVec3::Z;
+        for slip in [DVec3::new(2e-6, -1e-6, 0.3), DVec3::new(0.2, -0.1, 0.0)] {
+            let (f, _) = friction(slip, n, 1e-3, 0.1, 10.0);
+            let h = 1e-9;
+            for a in 0..2 {
+                let mut d = DVec3::ZERO;
+                d[a] = h;
+                let fd = (friction_potential(slip + d, n, 1e-3, 0.1, 10.0)
+                    - friction_potential(slip - d, n, 1e-3, 0.1, 10.0))
+                    / (2.0 * h);
+                assert!((fd + f[a]).abs() < 1e-9, "{fd} vs {}", f[a]);
+            }
+        }
     }
 }

@@ -3,5 +3,8 @@
 
 mod common;
 
+mod branch;
 mod cantilever;
+mod contact;
+mod output;
 mod shaped_tip;
