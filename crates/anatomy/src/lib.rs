@@ -33,8 +33,12 @@ pub use case::{
     INSERTION_ARC_MM, TARGETS_PER_SIDE,
 };
 pub use error::{AnatomyError, Result};
-pub use lumen::{Lumen, WallSample};
+pub use lumen::{
+    brute_force_wall, CaseLumen, CenterlineIndex, CenterlineLocation, GridStats, Lumen, MeshLumen,
+    MeshLumenParams, TubeLumen, TubeLumenParams, WallSample,
+};
 pub use mesh::TriMesh;
+pub use paths::{CenterlinePath, DistanceField, PathGraph};
 pub use tree::{
     Artery, Branch, BranchEnd, BranchId, IcaSegment, Joint, Label, SegmentMark, Side, VesselTree,
 };

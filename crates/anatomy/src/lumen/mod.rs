@@ -20,3 +20,15 @@ pub trait Lumen: Sync {
     /// Signed distance (mm, negative inside) and outward normal at `p_mm`.
     fn wall(&self, p_mm: DVec3) -> WallSample;
 }
+
+mod case_lumen;
+mod centerline;
+mod grid;
+mod mesh_sdf;
+mod tube;
+
+pub use case_lumen::CaseLumen;
+pub use centerline::{CenterlineIndex, CenterlineLocation};
+pub use grid::GridStats;
+pub use mesh_sdf::{MeshLumen, MeshLumenParams};
+pub use tube::{brute_force_wall, TubeLumen, TubeLumenParams};

@@ -1,0 +1,506 @@
+//! A sparse uniform grid of candidate lists, shared by the tube, mesh and centerline indexes.
+//!
+//! Why: a lumen query must look at a handful of primitives, not all of them. Each covered
+//! cell holds the indices of every primitive that can be the nearest one for *some* point
+//! of the cell; a query finds its cell in O(1) and takes the minimum over that short list.
+//!
+//! **The conservative bound.** Let `f_i` be the distance function of primitive `i` (signed
+//! distance of a convex solid, or unsigned distance to a triangle or segment). Each is
+//! 1-Lipschitz and *convex* (the signed distance of a convex body is the supremum over unit
+//! `n` of the affine `n·p − h(n)`, `h` its support function). Take a cell with centre `c`,
+//! edge `e` and half-diagonal `h = e·√3/2`. For every point `p` of the cell:
+//! - *upper bound*: a convex function takes its maximum over a box at a corner, so
+//!   `min_j f_j(p) ≤ U := min_j max_corners f_j`;
+//! - *lower bound*: with `g_i` a subgradient of `f_i` at `c` (the builder gets the normal),
+//!   `f_i(p) ≥ f_i(c) + g_i·(p − c) ≥ L_i := f_i(c) − (e/2)·‖g_i‖₁`.
+//!
+//! So primitive `i` can attain the minimum somewhere in the cell only if `L_i ≤ U`. The
+//! builder keeps exactly those primitives (plus a rounding slack), so the minimum over a
+//! cell's list equals the minimum over all primitives, for every point in the cell, bit for
+//! bit. (Both bounds are within `h` of `f(c)`, so this is never looser than the plain
+//! Lipschitz rule `f_i(c) ≤ min_j f_j(c) + 2h`, which is what limits the builder's search.)
+//!
+//! **Early exit.** Each candidate also stores `L_i` (as `f32`, rounded down) and the list
+//! is sorted by it: a query scanning the list can stop at the first `L_i` above the best
+//! distance found so far, since no later candidate can do better or tie.
+//!
+//! **Coverage.** A cell is stored when `min_j f_j(c) ≤ τ` (the cover threshold). Any point
+//! with `min_j f_j(p) ≤ τ − h` lies in a stored cell. Points in unstored cells (far outside)
+//! are answered by the caller's brute-force fallback. To find `min_j f_j(c)` the builder only
+//! visits, for each primitive, the cells inside its bounding box grown by `τ + 2h`: a
+//! primitive farther than that from `c` cannot be a candidate there, and cannot decide
+//! whether the cell is stored either (the stored minimum is ≤ τ).
+//!
+//! **Layout.** Cells are grouped into 4×4×4 blocks. A dense table over the blocks holds, for
+//! occupied blocks only, an offset into `cell_start` (64 entries per occupied block); cell
+//! `k`'s candidates (index and lower bound) are `items[cell_start[k]..cell_start[k + 1]]`.
+//! An empty range means the cell is not stored. Everything is 32-bit, so a case's index is
+//! about a megabyte and stays in cache.
+
+use glam::DVec3;
+
+use crate::error::{AnatomyError, Result};
+
+/// Marks an unoccupied block.
+const EMPTY: u32 = u32::MAX;
+/// log2 of the block edge in cells.
+const BLOCK_SHIFT: u32 = 2;
+/// Block edge in cells.
+const BLOCK: u32 = 1 << BLOCK_SHIFT;
+/// Cells per block.
+const BLOCK_CELLS: usize = (BLOCK * BLOCK * BLOCK) as usize;
+/// Most block-table entries we allow (64 MiB of table); beyond this the cell grows.
+const MAX_BLOCKS: u64 = 1 << 24;
+/// Most (cell, primitive) pairs visited during a build before the cell is grown.
+const MAX_VISITS: u64 = 100_000_000;
+
+/// The sparse grid (see the module doc).
+#[derive(Clone, Debug)]
+pub(crate) struct SparseGrid {
+    /// Minimum corner of cell (0, 0, 0), mm.
+    origin: DVec3,
+    /// 1 / cell edge, 1/mm.
+    inv_cell: f64,
+    /// Cell edge, mm.
+    cell_mm: f64,
+    /// Cells per axis.
+    dims: [u32; 3],
+    /// Blocks along x and y.
+    bdims: [u32; 2],
+    /// Per block: index of its first cell in `cell_start`, or [`EMPTY`].
+    blocks: Vec<u32>,
+    /// Per cell of each occupied block (64 per block), start into `items`; one sentinel at the end.
+    cell_start: Vec<u32>,
+    /// Candidates, sorted by lower bound (then index) within a cell.
+    items: Vec<Candidate>,
+}
+
+/// One candidate of a cell.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Candidate {
+    /// Lower bound of the primitive's distance function over the cell, mm.
+    pub lower_mm: f32,
+    /// Primitive index.
+    pub index: u32,
+}
+
+/// What the builder needs to know about the primitives.
+pub(crate) struct GridSpec<'a> {
+    /// Requested cell edge, mm (the builder may grow it for huge extents).
+    pub cell_mm: f64,
+    /// Cover threshold τ, mm: cells with `min_j f_j(centre) ≤ τ` are stored.
+    pub cover_mm: f64,
+    /// Axis-aligned bounds of each primitive's zero set (min, max), mm.
+    pub bounds: &'a [(DVec3, DVec3)],
+}
+
+impl SparseGrid {
+    /// Build the grid; `eval(i, p)` is primitive `i`'s distance function at `p` and a
+    /// subgradient there (a vector of length ≤ 1; the outward normal, or zero on a kink).
+    pub(crate) fn build(
+        spec: &GridSpec,
+        eval: impl Fn(usize, DVec3) -> (f64, DVec3),
+    ) -> Result<SparseGrid> {
+        if spec.bounds.is_empty() {
+            return Err(AnatomyError::Invalid(
+                "lumen index: nothing to index (no primitives)".into(),
+            ));
+        }
+        if !(spec.cell_mm.is_finite() && spec.cell_mm > 0.0) {
+            return Err(AnatomyError::Param {
+                name: "cell_mm",
+                message: format!("must be a positive number of mm, is {}", spec.cell_mm),
+            });
+        }
+        if !(spec.cover_mm.is_finite() && spec.cover_mm >= 0.0) {
+            return Err(AnatomyError::Param {
+                name: "cover_mm",
+                message: format!("must be ≥ 0 mm, is {}", spec.cover_mm),
+            });
+        }
+        let mut lo = DVec3::splat(f64::INFINITY);
+        let mut hi = DVec3::splat(f64::NEG_INFINITY);
+        for (a, b) in spec.bounds {
+            lo = lo.min(*a);
+            hi = hi.max(*b);
+        }
+        if !(lo.is_finite() && hi.is_finite()) {
+            return Err(AnatomyError::Invalid(
+                "lumen index: primitive bounds are not finite".into(),
+            ));
+        }
+
+        // Choose the cell: the requested one unless the block table or the build work would
+        // be absurd (e.g. a tree in metres read as mm); then grow it. The index stays exact,
+        // only slower per query.
+        let mut cell = spec.cell_mm;
+        loop {
+            let h = half_diagonal(cell);
+            let reach = spec.cover_mm + 2.0 * h;
+            let ext = (hi - lo) + DVec3::splat(2.0 * (reach + cell));
+            let n = (ext / cell).ceil();
+            let blocks = (n.x / BLOCK as f64).ceil()
+                * (n.y / BLOCK as f64).ceil()
+                * (n.z / BLOCK as f64).ceil();
+            let visits: f64 = spec
+                .bounds
+                .iter()
+                .map(|(a, b)| {
+                    let e = (*b - *a + DVec3::splat(2.0 * reach)) / cell + DVec3::ONE;
+                    e.x * e.y * e.z
+                })
+                .sum();
+            if blocks <= MAX_BLOCKS as f64 && visits <= MAX_VISITS as f64 && n.max_element() < 1e9 {
+                break;
+            }
+            cell *= 2.0;
+        }
+        let h = half_diagonal(cell);
+        let reach = spec.cover_mm + 2.0 * h;
+        let origin = lo - DVec3::splat(reach + cell);
+        let ext = (hi + DVec3::splat(reach + cell)) - origin;
+        let dims = [
+            (ext.x / cell).ceil() as u32 + 1,
+            (ext.y / cell).ceil() as u32 + 1,
+            (ext.z / cell).ceil() as u32 + 1,
+        ];
+        let bdims = [
+            dims[0].div_ceil(BLOCK),
+            dims[1].div_ceil(BLOCK),
+            dims[2].div_ceil(BLOCK),
+        ];
+
+        // Visit (cell, primitive) pairs near each primitive: (key, primitive, f(c), L).
+        let slack = 1e-9 * (1.0 + cell);
+        let half = 0.5 * cell;
+        let centre_of = |ix: u32, iy: u32, iz: u32| {
+            origin
+                + DVec3::new(
+                    (ix as f64 + 0.5) * cell,
+                    (iy as f64 + 0.5) * cell,
+                    (iz as f64 + 0.5) * cell,
+                )
+        };
+        let mut pairs: Vec<(u64, u32, f64, f64)> = Vec::new();
+        for (i, (a, b)) in spec.bounds.iter().enumerate() {
+            let c0 = ((*a - DVec3::splat(reach) - origin) / cell).floor();
+            let c1 = ((*b + DVec3::splat(reach) - origin) / cell).floor();
+            let r0 = [
+                c0.x.max(0.0) as u32,
+                c0.y.max(0.0) as u32,
+                c0.z.max(0.0) as u32,
+            ];
+            let r1 = [
+                (c1.x as u32).min(dims[0] - 1),
+                (c1.y as u32).min(dims[1] - 1),
+                (c1.z as u32).min(dims[2] - 1),
+            ];
+            for iz in r0[2]..=r1[2] {
+                for iy in r0[1]..=r1[1] {
+                    for ix in r0[0]..=r1[0] {
+                        let (d, g) = eval(i, centre_of(ix, iy, iz));
+                        if d <= reach + slack {
+                            let key = ix as u64
+                                + dims[0] as u64 * (iy as u64 + dims[1] as u64 * iz as u64);
+                            let lower =
+                                d - half * (g.x.abs() + g.y.abs() + g.z.abs()).min(3f64.sqrt());
+                            pairs.push((key, i as u32, d, lower));
+                        }
+                    }
+                }
+            }
+        }
+        pairs.sort_unstable_by(|x, y| x.0.cmp(&y.0).then(x.1.cmp(&y.1)));
+
+        // Per cell: keep it if its minimum is ≤ τ, with the candidates whose lower bound is
+        // at most the upper bound U (see the module doc).
+        let corners: [DVec3; 8] = std::array::from_fn(|k| {
+            DVec3::new(
+                if k & 1 == 0 { -half } else { half },
+                if k & 2 == 0 { -half } else { half },
+                if k & 4 == 0 { -half } else { half },
+            )
+        });
+        let mut cells: Vec<(u64, Vec<Candidate>)> = Vec::new();
+        let mut k = 0;
+        while k < pairs.len() {
+            let key = pairs[k].0;
+            let mut e = k;
+            let mut min = f64::INFINITY;
+            while e < pairs.len() && pairs[e].0 == key {
+                min = min.min(pairs[e].2);
+                e += 1;
+            }
+            if min <= spec.cover_mm {
+                let ix = (key % dims[0] as u64) as u32;
+                let iy = ((key / dims[0] as u64) % dims[1] as u64) as u32;
+                let iz = (key / (dims[0] as u64 * dims[1] as u64)) as u32;
+                let c = centre_of(ix, iy, iz);
+                // Only primitives with f(c) ≤ min + h can have the smallest corner maximum.
+                let mut upper = f64::INFINITY;
+                for x in &pairs[k..e] {
+                    if x.2 <= min + h + slack {
+                        let worst = corners
+                            .iter()
+                            .map(|o| eval(x.1 as usize, c + *o).0)
+                            .fold(f64::NEG_INFINITY, f64::max);
+                        upper = upper.min(worst);
+                    }
+                }
+                let mut list: Vec<(f64, u32)> = pairs[k..e]
+                    .iter()
+                    .filter(|x| x.3 <= upper + slack)
+                    .map(|x| (x.3, x.1))
+                    .collect();
+                list.sort_unstable_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
+                cells.push((
+                    key,
+                    list.into_iter()
+                        .map(|(lower, index)| Candidate {
+                            lower_mm: round_down(lower - slack),
+                            index,
+                        })
+                        .collect(),
+                ));
+            }
+            k = e;
+        }
+        drop(pairs);
+
+        // Lay out blocks in order of first appearance when walking blocks in index order.
+        let nblocks = bdims[0] as usize * bdims[1] as usize * bdims[2] as usize;
+        let mut blocks = vec![EMPTY; nblocks];
+        let block_of = |key: u64| -> (usize, usize) {
+            let ix = (key % dims[0] as u64) as u32;
+            let rest = key / dims[0] as u64;
+            let iy = (rest % dims[1] as u64) as u32;
+            let iz = (rest / dims[1] as u64) as u32;
+            let b = (ix >> BLOCK_SHIFT) as usize
+                + bdims[0] as usize
+                    * ((iy >> BLOCK_SHIFT) as usize
+                        + bdims[1] as usize * (iz >> BLOCK_SHIFT) as usize);
+            let local = (ix & (BLOCK - 1)) as usize
+                | ((iy & (BLOCK - 1)) as usize) << BLOCK_SHIFT
+                | ((iz & (BLOCK - 1)) as usize) << (2 * BLOCK_SHIFT);
+            (b, local)
+        };
+        let mut occupied: Vec<usize> = cells.iter().map(|(key, _)| block_of(*key).0).collect();
+        occupied.sort_unstable();
+        occupied.dedup();
+        if occupied.len() * BLOCK_CELLS >= u32::MAX as usize {
+            return Err(AnatomyError::Invalid(
+                "lumen index: too many occupied cells".into(),
+            ));
+        }
+        for (n, b) in occupied.iter().enumerate() {
+            blocks[*b] = (n * BLOCK_CELLS) as u32;
+        }
+        let mut per_cell: Vec<Vec<Candidate>> = vec![Vec::new(); occupied.len() * BLOCK_CELLS];
+        for (key, list) in cells {
+            let (b, local) = block_of(key);
+            per_cell[blocks[b] as usize + local] = list;
+        }
+        let total: usize = per_cell.iter().map(Vec::len).sum();
+        if total >= u32::MAX as usize {
+            return Err(AnatomyError::Invalid(
+                "lumen index: too many candidates".into(),
+            ));
+        }
+        let mut cell_start = Vec::with_capacity(per_cell.len() + 1);
+        let mut items = Vec::with_capacity(total);
+        for list in &per_cell {
+            cell_start.push(items.len() as u32);
+            items.extend_from_slice(list);
+        }
+        cell_start.push(items.len() as u32);
+
+        Ok(SparseGrid {
+            origin,
+            inv_cell: 1.0 / cell,
+            cell_mm: cell,
+            dims,
+            bdims: [bdims[0], bdims[1]],
+            blocks,
+            cell_start,
+            items,
+        })
+    }
+
+    /// The candidate list of the cell holding `p`, or `None` when that cell is not stored
+    /// (far from every primitive, outside the grid, or `p` not finite).
+    #[inline]
+    pub(crate) fn candidates(&self, p: DVec3) -> Option<&[Candidate]> {
+        let q = (p - self.origin) * self.inv_cell;
+        // Also rejects NaN.
+        if !(q.x >= 0.0 && q.y >= 0.0 && q.z >= 0.0) {
+            return None;
+        }
+        // `as` saturates, so huge values fail the range test below.
+        let (ix, iy, iz) = (q.x as u32, q.y as u32, q.z as u32);
+        if ix >= self.dims[0] || iy >= self.dims[1] || iz >= self.dims[2] {
+            return None;
+        }
+        let b = (ix >> BLOCK_SHIFT) as usize
+            + self.bdims[0] as usize
+                * ((iy >> BLOCK_SHIFT) as usize
+                    + self.bdims[1] as usize * (iz >> BLOCK_SHIFT) as usize);
+        let base = self.blocks[b];
+        if base == EMPTY {
+            return None;
+        }
+        let c = base as usize
+            + ((ix & (BLOCK - 1)) as usize
+                | ((iy & (BLOCK - 1)) as usize) << BLOCK_SHIFT
+                | ((iz & (BLOCK - 1)) as usize) << (2 * BLOCK_SHIFT));
+        let s = self.cell_start[c] as usize;
+        let e = self.cell_start[c + 1] as usize;
+        if s == e {
+            None
+        } else {
+            Some(&self.items[s..e])
+        }
+    }
+
+    /// Cell edge actually used, mm.
+    pub(crate) fn cell_mm(&self) -> f64 {
+        self.cell_mm
+    }
+
+    /// Summary numbers: (stored cells, total candidates, bytes of index).
+    pub(crate) fn stats(&self) -> GridStats {
+        let stored = self.cell_start.windows(2).filter(|w| w[1] > w[0]).count();
+        GridStats {
+            cell_mm: self.cell_mm,
+            stored_cells: stored,
+            mean_candidates: self.items.len() as f64 / stored.max(1) as f64,
+            bytes: 4 * (self.blocks.len() + self.cell_start.len() + 2 * self.items.len()),
+        }
+    }
+}
+
+/// Size figures of a lumen index, for reports and tuning.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GridStats {
+    /// Cell edge, mm.
+    pub cell_mm: f64,
+    /// Number of stored (covered) cells.
+    pub stored_cells: usize,
+    /// Mean candidate-list length over stored cells.
+    pub mean_candidates: f64,
+    /// Memory held by the grid tables, bytes.
+    pub bytes: usize,
+}
+
+/// The largest `f32` not above `x`.
+fn round_down(x: f64) -> f32 {
+    let y = x as f32;
+    if y as f64 > x {
+        y.next_down()
+    } else {
+        y
+    }
+}
+
+/// Half the diagonal of a cube of edge `cell`, inflated a hair for rounding at cell faces.
+fn half_diagonal(cell: f64) -> f64 {
+    0.5 * 3f64.sqrt() * cell * (1.0 + 1e-9) + 1e-12
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Points on a few spheres: the grid's minimum must equal the brute-force minimum.
+    #[test]
+    fn candidate_lists_are_conservative() {
+        let centres = [
+            DVec3::new(0.0, 0.0, 0.0),
+            DVec3::new(3.0, 0.5, 0.0),
+            DVec3::new(1.0, 4.0, -2.0),
+        ];
+        let radii = [1.0, 0.7, 1.5];
+        let bounds: Vec<_> = centres
+            .iter()
+            .zip(radii)
+            .map(|(c, r)| (*c - DVec3::splat(r), *c + DVec3::splat(r)))
+            .collect();
+        let f = |i: usize, p: DVec3| p.distance(centres[i]) - radii[i];
+        let fg = |i: usize, p: DVec3| (f(i, p), (p - centres[i]).normalize_or_zero());
+        let grid = SparseGrid::build(
+            &GridSpec {
+                cell_mm: 0.7,
+                cover_mm: 1.0,
+                bounds: &bounds,
+            },
+            fg,
+        )
+        .unwrap();
+        let mut covered = 0;
+        for k in 0..20_000 {
+            // A deterministic low-discrepancy walk over the bounds.
+            let t = k as f64;
+            let p = DVec3::new(
+                -3.0 + 9.0 * (t * 0.618_034).fract(),
+                -3.0 + 10.0 * (t * 0.754_878).fract(),
+                -5.0 + 8.0 * (t * 0.569_840).fract(),
+            );
+            let brute = (0..3).map(|i| f(i, p)).fold(f64::INFINITY, f64::min);
+            match grid.candidates(p) {
+                Some(list) => {
+                    covered += 1;
+                    let fast = list
+                        .iter()
+                        .map(|c| f(c.index as usize, p))
+                        .fold(f64::INFINITY, f64::min);
+                    assert_eq!(fast, brute, "at {p}");
+                    for c in list {
+                        assert!(c.lower_mm as f64 <= f(c.index as usize, p));
+                    }
+                }
+                None => assert!(brute > 1.0 - half_diagonal(0.7), "uncovered near point {p}"),
+            }
+        }
+        assert!(covered > 1000);
+    }
+
+    #[test]
+    fn rejects_bad_input() {
+        assert!(SparseGrid::build(
+            &GridSpec {
+                cell_mm: 1.0,
+                cover_mm: 1.0,
+                bounds: &[]
+            },
+            |_, _| (0.0, DVec3::ZERO)
+        )
+        .is_err());
+        let b = [(DVec3::ZERO, DVec3::ONE)];
+        for cell in [0.0, -1.0, f64::NAN] {
+            assert!(SparseGrid::build(
+                &GridSpec {
+                    cell_mm: cell,
+                    cover_mm: 1.0,
+                    bounds: &b
+                },
+                |_, _| (0.0, DVec3::ZERO)
+            )
+            .is_err());
+        }
+        let grid = SparseGrid::build(
+            &GridSpec {
+                cell_mm: 1.0,
+                cover_mm: 1.0,
+                bounds: &b,
+            },
+            |_, p| {
+                let d = p - DVec3::splat(0.5);
+                (d.length() - 0.5, d.normalize_or_zero())
+            },
+        )
+        .unwrap();
+        assert!(grid.candidates(DVec3::NAN).is_none());
+        assert!(grid.candidates(DVec3::splat(1e300)).is_none());
+        assert!(grid.candidates(DVec3::splat(-1e300)).is_none());
+        assert!(grid.candidates(DVec3::splat(0.5)).is_some());
+    }
+}
