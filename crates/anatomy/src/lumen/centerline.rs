@@ -126,15 +126,14 @@ impl CenterlineIndex {
                 cover_mm: reach_mm.max(0.0) + h,
                 bounds: &bounds,
             },
+            |i, c| segments[i].closest(c).0.sqrt(),
+            // Subgradient: away from the closest point (zero on the segment itself).
             |i, c| {
-                let (d2, t) = segments[i].closest(c);
                 let s = &segments[i];
-                let d = d2.sqrt();
-                // Subgradient: away from the closest point (zero on the segment itself).
-                let g = (c - (s.a + s.axis * t))
+                let t = s.closest(c).1;
+                (c - (s.a + s.axis * t))
                     .try_normalize()
-                    .unwrap_or(DVec3::ZERO);
-                (d, g)
+                    .unwrap_or(DVec3::ZERO)
             },
         )?;
         Ok(CenterlineIndex { segments, grid })

@@ -95,11 +95,13 @@ pub(crate) struct GridSpec<'a> {
 }
 
 impl SparseGrid {
-    /// Build the grid; `eval(i, p)` is primitive `i`'s distance function at `p` and a
-    /// subgradient there (a vector of length ≤ 1; the outward normal, or zero on a kink).
+    /// Build the grid; `eval(i, p)` is primitive `i`'s distance function at `p`, and
+    /// `grad(i, p)` a subgradient there (a vector of length ≤ 1: the outward normal, or zero
+    /// on a kink).
     pub(crate) fn build(
         spec: &GridSpec,
-        eval: impl Fn(usize, DVec3) -> (f64, DVec3),
+        eval: impl Fn(usize, DVec3) -> f64,
+        grad: impl Fn(usize, DVec3) -> DVec3,
     ) -> Result<SparseGrid> {
         if spec.bounds.is_empty() {
             return Err(AnatomyError::Invalid(
@@ -170,7 +172,6 @@ impl SparseGrid {
             dims[2].div_ceil(BLOCK),
         ];
 
-        // Visit (cell, primitive) pairs near each primitive: (key, primitive, f(c), L).
         let slack = 1e-9 * (1.0 + cell);
         let half = 0.5 * cell;
         let centre_of = |ix: u32, iy: u32, iz: u32| {
@@ -181,39 +182,6 @@ impl SparseGrid {
                     (iz as f64 + 0.5) * cell,
                 )
         };
-        let mut pairs: Vec<(u64, u32, f64, f64)> = Vec::new();
-        for (i, (a, b)) in spec.bounds.iter().enumerate() {
-            let c0 = ((*a - DVec3::splat(reach) - origin) / cell).floor();
-            let c1 = ((*b + DVec3::splat(reach) - origin) / cell).floor();
-            let r0 = [
-                c0.x.max(0.0) as u32,
-                c0.y.max(0.0) as u32,
-                c0.z.max(0.0) as u32,
-            ];
-            let r1 = [
-                (c1.x as u32).min(dims[0] - 1),
-                (c1.y as u32).min(dims[1] - 1),
-                (c1.z as u32).min(dims[2] - 1),
-            ];
-            for iz in r0[2]..=r1[2] {
-                for iy in r0[1]..=r1[1] {
-                    for ix in r0[0]..=r1[0] {
-                        let (d, g) = eval(i, centre_of(ix, iy, iz));
-                        if d <= reach + slack {
-                            let key = ix as u64
-                                + dims[0] as u64 * (iy as u64 + dims[1] as u64 * iz as u64);
-                            let lower =
-                                d - half * (g.x.abs() + g.y.abs() + g.z.abs()).min(3f64.sqrt());
-                            pairs.push((key, i as u32, d, lower));
-                        }
-                    }
-                }
-            }
-        }
-        pairs.sort_unstable_by(|x, y| x.0.cmp(&y.0).then(x.1.cmp(&y.1)));
-
-        // Per cell: keep it if its minimum is ≤ τ, with the candidates whose lower bound is
-        // at most the upper bound U (see the module doc).
         let corners: [DVec3; 8] = std::array::from_fn(|k| {
             DVec3::new(
                 if k & 1 == 0 { -half } else { half },
@@ -221,96 +189,197 @@ impl SparseGrid {
                 if k & 4 == 0 { -half } else { half },
             )
         });
-        let mut cells: Vec<(u64, Vec<Candidate>)> = Vec::new();
+
+        // 1. Assign primitives to blocks by bounding box alone, grown by τ + 2h + R_B (R_B:
+        //    from a block's centre to its farthest cell centre). Every primitive that can be a
+        //    candidate in a stored cell, or the minimum at a block centre that is not skipped
+        //    below, is assigned (see the module doc).
+        let block_mm = cell * BLOCK as f64;
+        let r_block = 0.5 * 3f64.sqrt() * (BLOCK - 1) as f64 * cell * (1.0 + 1e-9);
+        let r_sub = 0.5 * 3f64.sqrt() * cell * (1.0 + 1e-9);
+        let margin = spec.cover_mm + 2.0 * h + r_block;
+        let mut block_prims: Vec<(u32, u32)> = Vec::new();
+        for (i, (a, b)) in spec.bounds.iter().enumerate() {
+            let b0 = ((*a - DVec3::splat(margin) - origin) / block_mm).floor();
+            let b1 = ((*b + DVec3::splat(margin) - origin) / block_mm).floor();
+            let r0 = [
+                b0.x.max(0.0) as u32,
+                b0.y.max(0.0) as u32,
+                b0.z.max(0.0) as u32,
+            ];
+            let r1 = [
+                (b1.x.max(0.0) as u32).min(bdims[0] - 1),
+                (b1.y.max(0.0) as u32).min(bdims[1] - 1),
+                (b1.z.max(0.0) as u32).min(bdims[2] - 1),
+            ];
+            for bz in r0[2]..=r1[2] {
+                for by in r0[1]..=r1[1] {
+                    for bx in r0[0]..=r1[0] {
+                        block_prims.push((bx + bdims[0] * (by + bdims[1] * bz), i as u32));
+                    }
+                }
+            }
+        }
+        // Stable: primitives stay in ascending order within a block.
+        block_prims.sort_by_key(|x| x.0);
+
+        // 2. Per block, then per 2×2×2 sub-block, keep the primitives that can matter there:
+        //    at a region centre c_R with minimum m_R, where every cell centre is within R of
+        //    c_R, a primitive is needed only if f(c_R) ≤ m_R + 2R + 2h (it is then within 2h
+        //    of the minimum at some cell centre), and the region has no stored cell if
+        //    m_R − R > τ. Then per cell: its minimum, the upper bound U and the candidates.
+        let nblocks = bdims[0] as usize * bdims[1] as usize * bdims[2] as usize;
+        let mut blocks = vec![EMPTY; nblocks];
+        let mut cell_start: Vec<u32> = Vec::new();
+        let mut items: Vec<Candidate> = Vec::new();
+        let mut block_list: Vec<u32> = Vec::new();
+        let mut sub_list: Vec<u32> = Vec::new();
+        let mut values: Vec<f64> = Vec::new();
+        let mut list: Vec<(f64, u32)> = Vec::new();
+        let mut order: Vec<(f64, u32)> = Vec::new();
+        let mut block_cells: Vec<Vec<Candidate>> = vec![Vec::new(); BLOCK_CELLS];
+        // Keep the entries of `from` whose value at `c` is within `band` of the minimum there;
+        // returns that minimum.
+        let filter =
+            |from: &[u32], c: DVec3, band: f64, values: &mut Vec<f64>, out: &mut Vec<u32>| -> f64 {
+                values.clear();
+                values.extend(from.iter().map(|&i| eval(i as usize, c)));
+                let min = values.iter().copied().fold(f64::INFINITY, f64::min);
+                out.clear();
+                out.extend(
+                    from.iter()
+                        .zip(values.iter())
+                        .filter(|(_, v)| **v <= min + band + slack)
+                        .map(|(i, _)| *i),
+                );
+                min
+            };
         let mut k = 0;
-        while k < pairs.len() {
-            let key = pairs[k].0;
+        while k < block_prims.len() {
+            let id = block_prims[k].0;
             let mut e = k;
-            let mut min = f64::INFINITY;
-            while e < pairs.len() && pairs[e].0 == key {
-                min = min.min(pairs[e].2);
+            while e < block_prims.len() && block_prims[e].0 == id {
                 e += 1;
             }
-            if min <= spec.cover_mm {
-                let ix = (key % dims[0] as u64) as u32;
-                let iy = ((key / dims[0] as u64) % dims[1] as u64) as u32;
-                let iz = (key / (dims[0] as u64 * dims[1] as u64)) as u32;
-                let c = centre_of(ix, iy, iz);
-                // Only primitives with f(c) ≤ min + h can have the smallest corner maximum.
-                let mut upper = f64::INFINITY;
-                for x in &pairs[k..e] {
-                    if x.2 <= min + h + slack {
+            let assigned: Vec<u32> = block_prims[k..e].iter().map(|x| x.1).collect();
+            k = e;
+            let bx = id % bdims[0];
+            let by = (id / bdims[0]) % bdims[1];
+            let bz = id / (bdims[0] * bdims[1]);
+            let base = [bx * BLOCK, by * BLOCK, bz * BLOCK];
+            let centre = origin + (DVec3::new(bx as f64, by as f64, bz as f64) + 0.5) * block_mm;
+            let min = filter(
+                &assigned,
+                centre,
+                2.0 * r_block + 2.0 * h,
+                &mut values,
+                &mut block_list,
+            );
+            if min - r_block > spec.cover_mm {
+                continue;
+            }
+            for out in block_cells.iter_mut() {
+                out.clear();
+            }
+            let mut any = false;
+            for sub in 0..8u32 {
+                let s0 = [
+                    base[0] + 2 * (sub & 1),
+                    base[1] + 2 * ((sub >> 1) & 1),
+                    base[2] + 2 * (sub >> 2),
+                ];
+                let centre = origin
+                    + DVec3::new(s0[0] as f64 + 1.0, s0[1] as f64 + 1.0, s0[2] as f64 + 1.0) * cell;
+                let min = filter(
+                    &block_list,
+                    centre,
+                    2.0 * r_sub + 2.0 * h,
+                    &mut values,
+                    &mut sub_list,
+                );
+                if min - r_sub > spec.cover_mm {
+                    continue;
+                }
+                for local_sub in 0..8u32 {
+                    let (ix, iy, iz) = (
+                        s0[0] + (local_sub & 1),
+                        s0[1] + ((local_sub >> 1) & 1),
+                        s0[2] + (local_sub >> 2),
+                    );
+                    if ix >= dims[0] || iy >= dims[1] || iz >= dims[2] {
+                        continue;
+                    }
+                    let c = centre_of(ix, iy, iz);
+                    values.clear();
+                    values.extend(sub_list.iter().map(|&i| eval(i as usize, c)));
+                    let min = values.iter().copied().fold(f64::INFINITY, f64::min);
+                    if min > spec.cover_mm {
+                        continue;
+                    }
+                    // U = min over primitives of their maximum over the corners. A corner
+                    // maximum is ≥ the centre value, so visit primitives by increasing f(c)
+                    // and stop at the first f(c) ≥ U.
+                    order.clear();
+                    order.extend(
+                        sub_list
+                            .iter()
+                            .zip(&values)
+                            .filter(|(_, d)| **d <= min + h + slack)
+                            .map(|(&i, &d)| (d, i)),
+                    );
+                    order.sort_unstable_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
+                    let mut upper = f64::INFINITY;
+                    for &(d, i) in &order {
+                        if d >= upper {
+                            break;
+                        }
                         let worst = corners
                             .iter()
-                            .map(|o| eval(x.1 as usize, c + *o).0)
+                            .map(|o| eval(i as usize, c + *o))
                             .fold(f64::NEG_INFINITY, f64::max);
                         upper = upper.min(worst);
                     }
+                    list.clear();
+                    for (&i, &d) in sub_list.iter().zip(&values) {
+                        // L ≥ f(c) − h, so only these can pass; then the exact bound.
+                        if d - h <= upper + slack {
+                            let g = grad(i as usize, c);
+                            let lower =
+                                d - half * (g.x.abs() + g.y.abs() + g.z.abs()).min(3f64.sqrt());
+                            if lower <= upper + slack {
+                                list.push((lower, i));
+                            }
+                        }
+                    }
+                    list.sort_unstable_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
+                    let local = (ix - base[0]) as usize
+                        | ((iy - base[1]) as usize) << BLOCK_SHIFT
+                        | ((iz - base[2]) as usize) << (2 * BLOCK_SHIFT);
+                    block_cells[local].extend(list.iter().map(|&(lower, index)| Candidate {
+                        lower_mm: round_down(lower - slack),
+                        index,
+                    }));
+                    any = true;
                 }
-                let mut list: Vec<(f64, u32)> = pairs[k..e]
-                    .iter()
-                    .filter(|x| x.3 <= upper + slack)
-                    .map(|x| (x.3, x.1))
-                    .collect();
-                list.sort_unstable_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
-                cells.push((
-                    key,
-                    list.into_iter()
-                        .map(|(lower, index)| Candidate {
-                            lower_mm: round_down(lower - slack),
-                            index,
-                        })
-                        .collect(),
+            }
+            if !any {
+                continue;
+            }
+            if cell_start.len() + BLOCK_CELLS >= u32::MAX as usize {
+                return Err(AnatomyError::Invalid(
+                    "lumen index: too many occupied cells".into(),
                 ));
             }
-            k = e;
-        }
-        drop(pairs);
-
-        // Lay out blocks in order of first appearance when walking blocks in index order.
-        let nblocks = bdims[0] as usize * bdims[1] as usize * bdims[2] as usize;
-        let mut blocks = vec![EMPTY; nblocks];
-        let block_of = |key: u64| -> (usize, usize) {
-            let ix = (key % dims[0] as u64) as u32;
-            let rest = key / dims[0] as u64;
-            let iy = (rest % dims[1] as u64) as u32;
-            let iz = (rest / dims[1] as u64) as u32;
-            let b = (ix >> BLOCK_SHIFT) as usize
-                + bdims[0] as usize
-                    * ((iy >> BLOCK_SHIFT) as usize
-                        + bdims[1] as usize * (iz >> BLOCK_SHIFT) as usize);
-            let local = (ix & (BLOCK - 1)) as usize
-                | ((iy & (BLOCK - 1)) as usize) << BLOCK_SHIFT
-                | ((iz & (BLOCK - 1)) as usize) << (2 * BLOCK_SHIFT);
-            (b, local)
-        };
-        let mut occupied: Vec<usize> = cells.iter().map(|(key, _)| block_of(*key).0).collect();
-        occupied.sort_unstable();
-        occupied.dedup();
-        if occupied.len() * BLOCK_CELLS >= u32::MAX as usize {
-            return Err(AnatomyError::Invalid(
-                "lumen index: too many occupied cells".into(),
-            ));
-        }
-        for (n, b) in occupied.iter().enumerate() {
-            blocks[*b] = (n * BLOCK_CELLS) as u32;
-        }
-        let mut per_cell: Vec<Vec<Candidate>> = vec![Vec::new(); occupied.len() * BLOCK_CELLS];
-        for (key, list) in cells {
-            let (b, local) = block_of(key);
-            per_cell[blocks[b] as usize + local] = list;
-        }
-        let total: usize = per_cell.iter().map(Vec::len).sum();
-        if total >= u32::MAX as usize {
-            return Err(AnatomyError::Invalid(
-                "lumen index: too many candidates".into(),
-            ));
-        }
-        let mut cell_start = Vec::with_capacity(per_cell.len() + 1);
-        let mut items = Vec::with_capacity(total);
-        for list in &per_cell {
-            cell_start.push(items.len() as u32);
-            items.extend_from_slice(list);
+            blocks[id as usize] = cell_start.len() as u32;
+            for out in &block_cells {
+                cell_start.push(items.len() as u32);
+                items.extend_from_slice(out);
+            }
+            if items.len() >= u32::MAX as usize {
+                return Err(AnatomyError::Invalid(
+                    "lumen index: too many candidates".into(),
+                ));
+            }
         }
         cell_start.push(items.len() as u32);
 
@@ -425,14 +494,15 @@ mod tests {
             .map(|(c, r)| (*c - DVec3::splat(r), *c + DVec3::splat(r)))
             .collect();
         let f = |i: usize, p: DVec3| p.distance(centres[i]) - radii[i];
-        let fg = |i: usize, p: DVec3| (f(i, p), (p - centres[i]).normalize_or_zero());
+        let g = |i: usize, p: DVec3| (p - centres[i]).normalize_or_zero();
         let grid = SparseGrid::build(
             &GridSpec {
                 cell_mm: 0.7,
                 cover_mm: 1.0,
                 bounds: &bounds,
             },
-            fg,
+            f,
+            g,
         )
         .unwrap();
         let mut covered = 0;
@@ -471,7 +541,8 @@ mod tests {
                 cover_mm: 1.0,
                 bounds: &[]
             },
-            |_, _| (0.0, DVec3::ZERO)
+            |_, _| 0.0,
+            |_, _| DVec3::ZERO
         )
         .is_err());
         let b = [(DVec3::ZERO, DVec3::ONE)];
@@ -482,7 +553,8 @@ mod tests {
                     cover_mm: 1.0,
                     bounds: &b
                 },
-                |_, _| (0.0, DVec3::ZERO)
+                |_, _| 0.0,
+                |_, _| DVec3::ZERO
             )
             .is_err());
         }
@@ -492,10 +564,8 @@ mod tests {
                 cover_mm: 1.0,
                 bounds: &b,
             },
-            |_, p| {
-                let d = p - DVec3::splat(0.5);
-                (d.length() - 0.5, d.normalize_or_zero())
-            },
+            |_, p| p.distance(DVec3::splat(0.5)) - 0.5,
+            |_, p| (p - DVec3::splat(0.5)).normalize_or_zero(),
         )
         .unwrap();
         assert!(grid.candidates(DVec3::NAN).is_none());

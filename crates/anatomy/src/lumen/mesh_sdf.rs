@@ -238,11 +238,12 @@ impl MeshLumen {
                 cover_mm: params.band_mm + h,
                 bounds: &bounds,
             },
+            |i, c| tris[i].distance_squared(c).sqrt(),
+            // Subgradient: away from the closest point (zero on the triangle).
             |i, c| {
-                let q = tris[i].closest(c).0;
-                let d = c.distance(q);
-                // Subgradient: away from the closest point (zero on the triangle).
-                (d, (c - q).try_normalize().unwrap_or(DVec3::ZERO))
+                (c - tris[i].closest(c).0)
+                    .try_normalize()
+                    .unwrap_or(DVec3::ZERO)
             },
         )?;
         Ok(MeshLumen {

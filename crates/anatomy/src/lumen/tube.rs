@@ -81,7 +81,17 @@ impl RoundCone {
         if len <= (ra - rb).abs() + 1e-9 {
             // One sphere (nearly) contains the other: the hull is the larger sphere.
             let (c, r) = if ra >= rb { (a, ra) } else { (b, rb) };
-            return RoundCone::new(c, r, c + DVec3::X * 1e-9, r);
+            return RoundCone {
+                a: c,
+                ra: r,
+                axis: DVec3::X,
+                len: 1e-9,
+                sin: 0.0,
+                cos: 1.0,
+                rb: r,
+                cos2: 1.0,
+                ssin2: 0.0,
+            };
         }
         let sin = (ra - rb) / len;
         let cos = (1.0 - sin * sin).sqrt();
@@ -110,18 +120,22 @@ impl RoundCone {
         let k = self.ssin2 * x2;
         let in_b = z * z.abs() * self.cos2 > k;
         let in_a = y * y.abs() * self.cos2 < k;
-        let (arg, add, r) = if in_b {
-            (x2 + z * z, 0.0, self.rb)
-        } else if in_a {
-            (pa2, 0.0, self.ra)
-        } else {
-            (x2 * self.cos2, y * self.sin, self.ra)
-        };
+        // Region choice by selects, not branches: which region wins is unpredictable.
+        use std::hint::select_unpredictable as pick;
+        let arg = pick(in_b, x2 + z * z, pick(in_a, pa2, x2 * self.cos2));
+        let add = pick(in_b | in_a, 0.0, y * self.sin);
+        let r = pick(in_b, self.rb, self.ra);
         arg.sqrt() + add - r
     }
 
     /// Exact signed distance and outward unit normal (the gradient) at `p`.
     pub(crate) fn sample(&self, p: DVec3) -> WallSample {
+        self.sample_with(p, self.distance(p))
+    }
+
+    /// The same, given `distance(p)` already computed.
+    #[inline(always)]
+    pub(crate) fn sample_with(&self, p: DVec3, distance_mm: f64) -> WallSample {
         let pa = p - self.a;
         let y = pa.dot(self.axis);
         let radial = pa - self.axis * y;
@@ -143,7 +157,7 @@ impl RoundCone {
             (self.axis * self.sin + q * self.cos).normalize()
         };
         WallSample {
-            signed_distance_mm: self.distance(p),
+            signed_distance_mm: distance_mm,
             normal,
         }
     }
@@ -246,8 +260,8 @@ pub(crate) fn check_tree(tree: &VesselTree) -> Result<()> {
     Ok(())
 }
 
-/// Index of the winning cone over all cones (smallest distance, lowest index on ties).
-fn argmin_all(cones: &[RoundCone], p: DVec3) -> Option<usize> {
+/// The winning cone over all cones (smallest distance, lowest index on ties) and its distance.
+fn argmin_all(cones: &[RoundCone], p: DVec3) -> Option<(usize, f64)> {
     let mut best = f64::INFINITY;
     let mut win = None;
     for (i, c) in cones.iter().enumerate() {
@@ -257,13 +271,13 @@ fn argmin_all(cones: &[RoundCone], p: DVec3) -> Option<usize> {
             win = Some(i);
         }
     }
-    win
+    win.map(|i| (i, best))
 }
 
 /// The same over a cell's candidates, which are sorted by their lower bound: stop at the
 /// first bound above the best distance (no later candidate can win or tie).
 #[inline(always)]
-fn argmin_cell(cones: &[RoundCone], list: &[Candidate], p: DVec3) -> Option<usize> {
+fn argmin_cell(cones: &[RoundCone], list: &[Candidate], p: DVec3) -> Option<(usize, f64)> {
     let mut best = f64::INFINITY;
     let mut win = u32::MAX;
     for c in list {
@@ -276,7 +290,7 @@ fn argmin_cell(cones: &[RoundCone], list: &[Candidate], p: DVec3) -> Option<usiz
             win = c.index;
         }
     }
-    (win != u32::MAX).then_some(win as usize)
+    (win != u32::MAX).then_some((win as usize, best))
 }
 
 /// The sample for a non-finite query point.
@@ -292,7 +306,7 @@ const NAN_SAMPLE: WallSample = WallSample {
 pub fn brute_force_wall(tree: &VesselTree, p_mm: DVec3) -> Result<WallSample> {
     let cones = tree_cones(tree)?;
     Ok(match argmin_all(&cones, p_mm) {
-        Some(i) => cones[i].sample(p_mm),
+        Some((i, d)) => cones[i].sample_with(p_mm, d),
         None => NAN_SAMPLE,
     })
 }
@@ -350,7 +364,8 @@ impl TubeLumen {
                 cover_mm: params.margin_mm + h,
                 bounds: &bounds,
             },
-            |i, c| (cones[i].distance(c), cones[i].sample(c).normal),
+            |i, c| cones[i].distance(c),
+            |i, c| cones[i].sample(c).normal,
         )?;
         let r_max = tree
             .branches
@@ -386,6 +401,25 @@ impl TubeLumen {
         &self.centerline
     }
 
+    #[doc(hidden)]
+    pub fn debug_counts(&self, p: DVec3) -> (usize, usize) {
+        match self.grid.candidates(p) {
+            Some(list) => {
+                let mut best = f64::INFINITY;
+                let mut n = 0;
+                for c in list {
+                    if c.lower_mm as f64 > best {
+                        break;
+                    }
+                    n += 1;
+                    best = best.min(self.cones[c.index as usize].distance(p));
+                }
+                (list.len(), n)
+            }
+            None => (0, 0),
+        }
+    }
+
     /// Cell edge used by the index, mm (the requested one unless the tree is huge).
     pub fn cell_mm(&self) -> f64 {
         self.grid.cell_mm()
@@ -400,7 +434,7 @@ impl Lumen for TubeLumen {
             None => argmin_all(&self.cones, p_mm),
         };
         match win {
-            Some(i) => self.cones[i].sample(p_mm),
+            Some((i, d)) => self.cones[i].sample_with(p_mm, d),
             None => NAN_SAMPLE,
         }
     }
