@@ -135,6 +135,7 @@ impl CenterlineIndex {
                     .try_normalize()
                     .unwrap_or(DVec3::ZERO)
             },
+            |_, _| f64::NEG_INFINITY,
         )?;
         Ok(CenterlineIndex { segments, grid })
     }

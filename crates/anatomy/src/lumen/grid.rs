@@ -51,8 +51,8 @@ const BLOCK: u32 = 1 << BLOCK_SHIFT;
 const BLOCK_CELLS: usize = (BLOCK * BLOCK * BLOCK) as usize;
 /// Most block-table entries we allow (64 MiB of table); beyond this the cell grows.
 const MAX_BLOCKS: u64 = 1 << 24;
-/// Most (cell, primitive) pairs visited during a build before the cell is grown.
-const MAX_VISITS: u64 = 100_000_000;
+/// Most (block, primitive) assignments during a build before the cell is grown.
+const MAX_ASSIGNED: u64 = 50_000_000;
 
 /// The sparse grid (see the module doc).
 #[derive(Clone, Debug)]
@@ -95,13 +95,15 @@ pub(crate) struct GridSpec<'a> {
 }
 
 impl SparseGrid {
-    /// Build the grid; `eval(i, p)` is primitive `i`'s distance function at `p`, and
+    /// Build the grid; `eval(i, p)` is primitive `i`'s distance function at `p`,
     /// `grad(i, p)` a subgradient there (a vector of length ≤ 1: the outward normal, or zero
-    /// on a kink).
+    /// on a kink), and `lower(i, p)` a cheap lower bound of `eval(i, p)` used to skip
+    /// evaluations (`f64::NEG_INFINITY` when there is none).
     pub(crate) fn build(
         spec: &GridSpec,
         eval: impl Fn(usize, DVec3) -> f64,
         grad: impl Fn(usize, DVec3) -> DVec3,
+        lower: impl Fn(usize, DVec3) -> f64,
     ) -> Result<SparseGrid> {
         if spec.bounds.is_empty() {
             return Err(AnatomyError::Invalid(
@@ -144,15 +146,21 @@ impl SparseGrid {
             let blocks = (n.x / BLOCK as f64).ceil()
                 * (n.y / BLOCK as f64).ceil()
                 * (n.z / BLOCK as f64).ceil();
-            let visits: f64 = spec
+            // Same margin as the block assignment below.
+            let margin = reach + 0.5 * 3f64.sqrt() * (BLOCK - 1) as f64 * cell;
+            let block_mm = cell * BLOCK as f64;
+            let assigned: f64 = spec
                 .bounds
                 .iter()
                 .map(|(a, b)| {
-                    let e = (*b - *a + DVec3::splat(2.0 * reach)) / cell + DVec3::ONE;
+                    let e = (*b - *a + DVec3::splat(2.0 * margin)) / block_mm + DVec3::splat(2.0);
                     e.x * e.y * e.z
                 })
                 .sum();
-            if blocks <= MAX_BLOCKS as f64 && visits <= MAX_VISITS as f64 && n.max_element() < 1e9 {
+            if blocks <= MAX_BLOCKS as f64
+                && assigned <= MAX_ASSIGNED as f64
+                && n.max_element() < 1e9
+            {
                 break;
             }
             cell *= 2.0;
@@ -238,22 +246,44 @@ impl SparseGrid {
         let mut list: Vec<(f64, u32)> = Vec::new();
         let mut order: Vec<(f64, u32)> = Vec::new();
         let mut block_cells: Vec<Vec<Candidate>> = vec![Vec::new(); BLOCK_CELLS];
-        // Keep the entries of `from` whose value at `c` is within `band` of the minimum there;
-        // returns that minimum.
-        let filter =
-            |from: &[u32], c: DVec3, band: f64, values: &mut Vec<f64>, out: &mut Vec<u32>| -> f64 {
-                values.clear();
-                values.extend(from.iter().map(|&i| eval(i as usize, c)));
-                let min = values.iter().copied().fold(f64::INFINITY, f64::min);
-                out.clear();
-                out.extend(
-                    from.iter()
-                        .zip(values.iter())
-                        .filter(|(_, v)| **v <= min + band + slack)
-                        .map(|(i, _)| *i),
-                );
-                min
-            };
+        // Values of `from` at `c` (∞ where the cheap lower bound shows that the value is more
+        // than `band` above the minimum) and that minimum.
+        let scan = |from: &[u32], c: DVec3, band: f64, values: &mut Vec<f64>| -> f64 {
+            values.clear();
+            let mut min = f64::INFINITY;
+            for &i in from {
+                let v = if lower(i as usize, c) > min + band + slack {
+                    f64::INFINITY
+                } else {
+                    eval(i as usize, c)
+                };
+                min = min.min(v);
+                values.push(v);
+            }
+            min
+        };
+        // Keep the entries of `from` whose value at `c` is within `band` of the minimum there,
+        // nearest first (so that the next level's scan finds its minimum early).
+        let filter = |from: &[u32],
+                      c: DVec3,
+                      band: f64,
+                      values: &mut Vec<f64>,
+                      order: &mut Vec<(f64, u32)>,
+                      out: &mut Vec<u32>|
+         -> f64 {
+            let min = scan(from, c, band, values);
+            order.clear();
+            order.extend(
+                from.iter()
+                    .zip(values.iter())
+                    .filter(|(_, v)| **v <= min + band + slack)
+                    .map(|(i, v)| (*v, *i)),
+            );
+            order.sort_unstable_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
+            out.clear();
+            out.extend(order.iter().map(|x| x.1));
+            min
+        };
         let mut k = 0;
         while k < block_prims.len() {
             let id = block_prims[k].0;
@@ -273,6 +303,7 @@ impl SparseGrid {
                 centre,
                 2.0 * r_block + 2.0 * h,
                 &mut values,
+                &mut order,
                 &mut block_list,
             );
             if min - r_block > spec.cover_mm {
@@ -295,6 +326,7 @@ impl SparseGrid {
                     centre,
                     2.0 * r_sub + 2.0 * h,
                     &mut values,
+                    &mut order,
                     &mut sub_list,
                 );
                 if min - r_sub > spec.cover_mm {
@@ -310,9 +342,8 @@ impl SparseGrid {
                         continue;
                     }
                     let c = centre_of(ix, iy, iz);
-                    values.clear();
-                    values.extend(sub_list.iter().map(|&i| eval(i as usize, c)));
-                    let min = values.iter().copied().fold(f64::INFINITY, f64::min);
+                    // Candidates have f(c) ≤ U + h ≤ min + 2h.
+                    let min = scan(&sub_list, c, 2.0 * h, &mut values);
                     if min > spec.cover_mm {
                         continue;
                     }
@@ -503,6 +534,7 @@ mod tests {
             },
             f,
             g,
+            |_, _| f64::NEG_INFINITY,
         )
         .unwrap();
         let mut covered = 0;
@@ -542,7 +574,8 @@ mod tests {
                 bounds: &[]
             },
             |_, _| 0.0,
-            |_, _| DVec3::ZERO
+            |_, _| DVec3::ZERO,
+            |_, _| f64::NEG_INFINITY
         )
         .is_err());
         let b = [(DVec3::ZERO, DVec3::ONE)];
@@ -554,7 +587,8 @@ mod tests {
                     bounds: &b
                 },
                 |_, _| 0.0,
-                |_, _| DVec3::ZERO
+                |_, _| DVec3::ZERO,
+                |_, _| f64::NEG_INFINITY
             )
             .is_err());
         }
@@ -566,6 +600,7 @@ mod tests {
             },
             |_, p| p.distance(DVec3::splat(0.5)) - 0.5,
             |_, p| (p - DVec3::splat(0.5)).normalize_or_zero(),
+            |_, _| f64::NEG_INFINITY,
         )
         .unwrap();
         assert!(grid.candidates(DVec3::NAN).is_none());

@@ -135,7 +135,46 @@ pub struct MeshLumen {
     edge_normals: Vec<DVec3>,
     /// Vertex pseudo-normals (angle-weighted), unit.
     vertex_normals: Vec<DVec3>,
+    /// Per kept triangle: cheap lower bounds for skipping it in a query.
+    bounds: Vec<TriBound>,
     grid: SparseGrid,
+}
+
+/// Two lower bounds on a triangle's distance, cheaper than the closest point: to its plane,
+/// and to its bounding sphere (centroid, radius).
+#[derive(Clone, Copy, Debug)]
+#[repr(C, align(64))]
+struct TriBound {
+    normal: DVec3,
+    /// `normal · a`, mm.
+    offset: f64,
+    centroid: DVec3,
+    /// Distance from the centroid to the farthest vertex, mm.
+    radius: f64,
+}
+
+impl TriBound {
+    fn new(t: &Tri, normal: DVec3) -> TriBound {
+        let centroid = t.a + (t.ab + t.ac) / 3.0;
+        let radius = [t.a, t.a + t.ab, t.a + t.ac]
+            .iter()
+            .map(|v| v.distance(centroid))
+            .fold(0.0, f64::max);
+        TriBound {
+            normal,
+            offset: normal.dot(t.a),
+            centroid,
+            // A hair more for rounding: the bound must never exceed the true distance.
+            radius: radius * (1.0 + 1e-12) + 1e-12,
+        }
+    }
+
+    /// A lower bound of the distance from `p` to the triangle, mm (slightly loose).
+    fn lower(&self, p: DVec3) -> f64 {
+        let plane = (self.normal.dot(p) - self.offset).abs();
+        let sphere = p.distance(self.centroid) - self.radius;
+        plane.max(sphere) * (1.0 - 1e-12) - 1e-12
+    }
 }
 
 impl MeshLumen {
@@ -230,13 +269,18 @@ impl MeshLumen {
         let edge_normals = edge_sum.iter().map(|n| n.normalize_or_zero()).collect();
         let vertex_normals = vertex_sum.iter().map(|n| n.normalize_or_zero()).collect();
 
-        let bounds: Vec<_> = tris.iter().map(Tri::bounds).collect();
+        let bounds: Vec<TriBound> = tris
+            .iter()
+            .zip(&face_normals)
+            .map(|(t, n)| TriBound::new(t, *n))
+            .collect();
+        let boxes: Vec<_> = tris.iter().map(Tri::bounds).collect();
         let h = 0.5 * 3f64.sqrt() * params.cell_mm;
         let grid = SparseGrid::build(
             &GridSpec {
                 cell_mm: params.cell_mm,
                 cover_mm: params.band_mm + h,
-                bounds: &bounds,
+                bounds: &boxes,
             },
             |i, c| tris[i].distance_squared(c).sqrt(),
             // Subgradient: away from the closest point (zero on the triangle).
@@ -245,8 +289,10 @@ impl MeshLumen {
                     .try_normalize()
                     .unwrap_or(DVec3::ZERO)
             },
+            |i, c| bounds[i].lower(c),
         )?;
         Ok(MeshLumen {
+            bounds,
             tris,
             tri_vertices,
             tri_edges,
@@ -322,19 +368,32 @@ fn argmin_all(tris: &[Tri], p: DVec3) -> Option<usize> {
     win
 }
 
-/// The same over a cell's candidates (sorted by lower bound, so it can stop early).
+/// The same over a cell's candidates (sorted by lower bound, so it can stop early). Before
+/// the exact closest point, each triangle is skipped when its plane or its bounding sphere
+/// is already farther than the best distance (strictly: a tie must still be looked at).
 #[inline(always)]
-fn argmin_cell(tris: &[Tri], list: &[Candidate], p: DVec3) -> Option<usize> {
+fn argmin_cell(tris: &[Tri], bounds: &[TriBound], list: &[Candidate], p: DVec3) -> Option<usize> {
     let mut best = f64::INFINITY;
+    let mut best_len = f64::INFINITY;
     let mut win = u32::MAX;
     for c in list {
         let lower = c.lower_mm as f64;
         if lower > 0.0 && lower * lower > best {
             break;
         }
+        let b = &bounds[c.index as usize];
+        let plane = b.normal.dot(p) - b.offset;
+        if plane * plane > best * (1.0 + 1e-12) {
+            continue;
+        }
+        let reach = best_len + b.radius;
+        if p.distance_squared(b.centroid) > reach * reach * (1.0 + 1e-12) {
+            continue;
+        }
         let d = tris[c.index as usize].distance_squared(p);
         if d < best || (d == best && c.index < win) {
             best = d;
+            best_len = d.sqrt();
             win = c.index;
         }
     }
@@ -345,7 +404,7 @@ impl Lumen for MeshLumen {
     #[inline]
     fn wall(&self, p_mm: DVec3) -> WallSample {
         let win = match self.grid.candidates(p_mm) {
-            Some(list) => argmin_cell(&self.tris, list, p_mm),
+            Some(list) => argmin_cell(&self.tris, &self.bounds, list, p_mm),
             None => argmin_all(&self.tris, p_mm),
         };
         self.finish(p_mm, win)

@@ -30,8 +30,8 @@ pub struct TubeLumenParams {
     /// Grid cell edge, mm. Default 1.0.
     pub cell_mm: f64,
     /// How far outside the wall the fast path reaches, mm: every point with signed distance
-    /// ≤ `margin_mm` is answered from the grid, farther points by a slower exact scan.
-    /// Default 2.0.
+    /// ≤ `margin_mm` is answered from the fine grid; points up to about 12 mm outside from a
+    /// coarse one (slower), farther points by an exact scan of all primitives. Default 2.0.
     pub margin_mm: f64,
 }
 
@@ -120,11 +120,18 @@ impl RoundCone {
         let k = self.ssin2 * x2;
         let in_b = z * z.abs() * self.cos2 > k;
         let in_a = y * y.abs() * self.cos2 < k;
-        // Region choice by selects, not branches: which region wins is unpredictable.
-        use std::hint::select_unpredictable as pick;
-        let arg = pick(in_b, x2 + z * z, pick(in_a, pa2, x2 * self.cos2));
-        let add = pick(in_b | in_a, 0.0, y * self.sin);
-        let r = pick(in_b, self.rb, self.ra);
+        // Region choice by bit masks, not branches: which region wins is unpredictable, and
+        // the baseline x86-64 target has no blend instruction for `select` to use.
+        let mb = (in_b as u64).wrapping_neg();
+        let ma = ((in_a & !in_b) as u64).wrapping_neg();
+        let ms = !(mb | ma);
+        let arg = f64::from_bits(
+            ((x2 + z * z).to_bits() & mb)
+                | (pa2.to_bits() & ma)
+                | ((x2 * self.cos2).to_bits() & ms),
+        );
+        let add = f64::from_bits((y * self.sin).to_bits() & ms);
+        let r = f64::from_bits((self.rb.to_bits() & mb) | (self.ra.to_bits() & !mb));
         arg.sqrt() + add - r
     }
 
@@ -276,6 +283,9 @@ fn argmin_all(cones: &[RoundCone], p: DVec3) -> Option<(usize, f64)> {
 
 /// The same over a cell's candidates, which are sorted by their lower bound: stop at the
 /// first bound above the best distance (no later candidate can win or tie).
+///
+/// (Measured: plain branches beat branch-free updates here; the exit test then does not
+/// wait for each square root, the CPU runs ahead on the predicted path.)
 #[inline(always)]
 fn argmin_cell(cones: &[RoundCone], list: &[Candidate], p: DVec3) -> Option<(usize, f64)> {
     let mut best = f64::INFINITY;
@@ -337,9 +347,19 @@ pub fn brute_force_wall(tree: &VesselTree, p_mm: DVec3) -> Result<WallSample> {
 #[derive(Clone, Debug)]
 pub struct TubeLumen {
     cones: Vec<RoundCone>,
+    /// The fast path, near the wall.
     grid: SparseGrid,
+    /// A coarse grid for points up to [`FAR_COVER_MM`] outside (same guarantee, longer
+    /// lists), so that a rod node a few mm out does not fall to the full scan.
+    far: SparseGrid,
     centerline: CenterlineIndex,
 }
+
+/// Cell edge of the coarse grid, mm.
+const FAR_CELL_MM: f64 = 4.0;
+/// Cover threshold of the coarse grid, mm: points up to about this far outside the wall
+/// (minus half a coarse cell diagonal) avoid the full scan.
+const FAR_COVER_MM: f64 = 16.0;
 
 impl TubeLumen {
     /// Index the lumen of `tree` with default parameters.
@@ -366,6 +386,17 @@ impl TubeLumen {
             },
             |i, c| cones[i].distance(c),
             |i, c| cones[i].sample(c).normal,
+            |_, _| f64::NEG_INFINITY,
+        )?;
+        let far = SparseGrid::build(
+            &GridSpec {
+                cell_mm: FAR_CELL_MM.max(params.cell_mm),
+                cover_mm: FAR_COVER_MM,
+                bounds: &bounds,
+            },
+            |i, c| cones[i].distance(c),
+            |i, c| cones[i].sample(c).normal,
+            |_, _| f64::NEG_INFINITY,
         )?;
         let r_max = tree
             .branches
@@ -377,6 +408,7 @@ impl TubeLumen {
         Ok(TubeLumen {
             cones,
             grid,
+            far,
             centerline,
         })
     }
@@ -399,6 +431,19 @@ impl TubeLumen {
     /// The centerline index used by [`TubeLumen::nearest_centerline`].
     pub fn centerline_index(&self) -> &CenterlineIndex {
         &self.centerline
+    }
+
+    #[doc(hidden)]
+    pub fn debug_stage(&self, p: DVec3, stage: u8) -> f64 {
+        match stage {
+            0 => self.grid.candidates(p).map_or(0, |l| l.len()) as f64,
+            1 => self
+                .grid
+                .candidates(p)
+                .and_then(|l| argmin_cell(&self.cones, l, p))
+                .map_or(0.0, |x| x.1),
+            _ => self.wall(p).signed_distance_mm,
+        }
     }
 
     #[doc(hidden)]
@@ -431,7 +476,10 @@ impl Lumen for TubeLumen {
     fn wall(&self, p_mm: DVec3) -> WallSample {
         let win = match self.grid.candidates(p_mm) {
             Some(list) => argmin_cell(&self.cones, list, p_mm),
-            None => argmin_all(&self.cones, p_mm),
+            None => match self.far.candidates(p_mm) {
+                Some(list) => argmin_cell(&self.cones, list, p_mm),
+                None => argmin_all(&self.cones, p_mm),
+            },
         };
         match win {
             Some((i, d)) => self.cones[i].sample_with(p_mm, d),
