@@ -26,10 +26,15 @@
 //!
 //! **Coverage.** A cell is stored when `min_j f_j(c) ≤ τ` (the cover threshold). Any point
 //! with `min_j f_j(p) ≤ τ − h` lies in a stored cell. Points in unstored cells (far outside)
-//! are answered by the caller's brute-force fallback. To find `min_j f_j(c)` the builder only
-//! visits, for each primitive, the cells inside its bounding box grown by `τ + 2h`: a
-//! primitive farther than that from `c` cannot be a candidate there, and cannot decide
-//! whether the cell is stored either (the stored minimum is ≤ τ).
+//! are answered by the caller's fallback (a coarser grid or a scan of all primitives).
+//!
+//! **Build.** Primitives are assigned to blocks by bounding box alone (grown by `τ + 2h` plus
+//! the block's radius), then filtered at the block centre and again at each 2×2×2 sub-block
+//! centre: with `m` the minimum at a region centre and every cell centre within `R` of it, a
+//! primitive can only be within `2h` of the minimum at some cell centre if its value at the
+//! region centre is ≤ `m + 2R + 2h`, and no cell of the region can be stored if `m − R > τ`
+//! (both by the Lipschitz bound). A cheap per-primitive lower bound, where the caller has
+//! one, skips exact evaluations that cannot pass these tests.
 //!
 //! **Layout.** Cells are grouped into 4×4×4 blocks. A dense table over the blocks holds, for
 //! occupied blocks only, an offset into `cell_start` (64 entries per occupied block); cell
