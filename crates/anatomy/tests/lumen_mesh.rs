@@ -259,3 +259,47 @@ fn case_lumen_picks_the_mesh_when_there_is_one() {
     broken.tree.branches.clear();
     assert!(CaseLumen::new(&broken).is_err());
 }
+
+#[test]
+fn bifurcation_mesh_grid_matches_brute_force_and_the_tubes() {
+    // A wall mesh of the Y split, extracted from the tube lumen by the exporter's marching
+    // tetrahedra (vertices within ~voxel²/radius of the wall), capped at a 16 mm box.
+    let tree = realistic_tree();
+    let tube = TubeLumen::new(&tree).unwrap();
+    let top = *tree.branches[0].points_mm.last().unwrap();
+    let half = DVec3::splat(7.0);
+    let voxel = 0.35;
+    // Marching tetrahedra put vertices within ~voxel²/r of the wall (r ≥ 1 mm here), and
+    // flat faces cut inside convex walls by about as much again.
+    let tol = 2.0 * voxel * voxel;
+    let mesh = anatomy::lumen_surface(&tube, (top - half, top + half), voxel).unwrap();
+    let lumen = MeshLumen::new(&mesh).unwrap();
+    let inner = |p: DVec3| (p - top).abs().max_element() < 5.0;
+    let mut pts: Vec<DVec3> = near_wall_points(&tree, 20_000, 1.0, 10)
+        .into_iter()
+        .filter(|p| inner(*p))
+        .collect();
+    pts.truncate(1500);
+    assert!(pts.len() > 1000);
+    let mut worst: f64 = 0.0;
+    for p in &pts {
+        let fast = lumen.wall(*p);
+        let slow = lumen.wall_brute_force(*p);
+        assert!((fast.signed_distance_mm - slow.signed_distance_mm).abs() <= 0.01);
+        assert!(fast.normal.angle_between(slow.normal) < 1e-6);
+        let t = tube.wall(*p);
+        let (m, t) = (fast.signed_distance_mm, t.signed_distance_mm);
+        if t >= 0.0 {
+            // Outside, both are the distance to the same union: equal up to the meshing.
+            worst = worst.max((m - t).abs());
+        } else {
+            // Inside, the tubes' depth is the deepest single primitive, a lower bound on the
+            // depth in the union (which the mesh measures): deeper near the joint, never less.
+            assert!(m <= t + tol, "mesh {m} vs tube {t} at {p}");
+        }
+        if t.abs() > 0.2 {
+            assert_eq!(m < 0.0, t < 0.0, "at {p}");
+        }
+    }
+    assert!(worst < tol, "outside, mesh and tubes differ by {worst} mm");
+}
