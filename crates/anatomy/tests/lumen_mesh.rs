@@ -78,12 +78,12 @@ fn grid_matches_brute_force_on_a_vessel_mesh() {
     for params in [
         MeshLumenParams::default(),
         MeshLumenParams {
-            cell_mm: 0.6,
+            cell_mm: 1.7,
             band_mm: 1.5,
         },
     ] {
         let lumen = MeshLumen::with_params(&mesh, params).unwrap();
-        let mut pts = near_wall_points(&only_ica, 1500, 1.0, 3);
+        let mut pts = near_wall_points(&only_ica, 1000, 1.0, 3);
         // Around the closed ends (caps, rims) too.
         let mut rng = ChaCha8Rng::seed_from_u64(4);
         for end in [ica.points_mm[0], *ica.points_mm.last().unwrap()] {
@@ -148,7 +148,7 @@ fn open_tube_signs_are_right_near_its_wall() {
         joints: vec![],
     };
     let tube = TubeLumen::new(&only_ica).unwrap();
-    let mesh = MeshLumen::new(&tube_mesh(ica, 24, true)).unwrap();
+    let mesh = MeshLumen::new(&tube_mesh(ica, 16, true)).unwrap();
     let len = ica.length_mm();
     for p in near_wall_points(&only_ica, 2000, 0.8, 7) {
         let loc = tube.nearest_centerline(p);

@@ -146,12 +146,17 @@ impl CenterlineIndex {
         let mut best = f64::INFINITY;
         let mut win = None;
         match self.grid.candidates(p_mm) {
-            Some(list) => {
-                // Sorted by lower bound: stop once no later segment can be as close.
+            Some((list, offset)) => {
+                // Sorted by lower bound: stop once no later segment can be as close; skip a
+                // segment whose bound at this point is already too far.
                 for c in list {
                     let lower = c.lower_mm as f64;
                     if lower > 0.0 && lower * lower > best {
                         break;
+                    }
+                    let here = c.bound(offset);
+                    if here > 0.0 && here * here > best {
+                        continue;
                     }
                     let (d2, t) = self.segments[c.index as usize].closest(p_mm);
                     if d2 < best || (d2 == best && win.is_some_and(|(w, _)| (c.index as usize) < w))

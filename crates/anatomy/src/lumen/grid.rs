@@ -80,13 +80,51 @@ pub(crate) struct SparseGrid {
     items: Vec<Candidate>,
 }
 
-/// One candidate of a cell.
+/// One candidate of a cell (16 bytes).
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C, align(16))]
 pub(crate) struct Candidate {
-    /// Lower bound of the primitive's distance function over the cell, mm.
+    /// Lower bound of the primitive's distance function over the whole cell, mm.
     pub lower_mm: f32,
     /// Primitive index.
     pub index: u32,
+    /// `f(c)` less the quantisation error of `grad` (and rounding), mm: see [`Self::bound`].
+    base_mm: f32,
+    /// Subgradient at the cell centre, components × 127, rounded.
+    grad: [i8; 3],
+}
+
+impl Candidate {
+    /// From the cell-wide lower bound, the value and subgradient at the centre, the cell's
+    /// half-edge and the rounding slack (all mm).
+    fn new(lower: f64, index: u32, d: f64, g: DVec3, half: f64, slack: f64) -> Candidate {
+        let q = |x: f64| (x.clamp(-1.0, 1.0) * 127.0).round() as i8;
+        let grad = [q(g.x), q(g.y), q(g.z)];
+        // |(g − g')·(p − c)| ≤ Σ|g_k − g'_k| · half over the cell.
+        let err = ((g.x - grad[0] as f64 / 127.0).abs()
+            + (g.y - grad[1] as f64 / 127.0).abs()
+            + (g.z - grad[2] as f64 / 127.0).abs())
+            * half;
+        Candidate {
+            lower_mm: round_down(lower - slack),
+            index,
+            base_mm: round_down(d - err - slack - 1e-7 * (1.0 + half)),
+            grad,
+        }
+    }
+
+    /// A lower bound of `f(p)` for the point `p = centre + offset_mm` of the cell: the
+    /// supporting plane at the centre, `f(c) + g·(p − c)` (convexity), with `g` quantised
+    /// to 8 bits and the quantisation error over the cell taken off `base_mm`.
+    #[inline(always)]
+    pub(crate) fn bound(&self, offset_mm: DVec3) -> f64 {
+        let g = DVec3::new(
+            self.grad[0] as f64,
+            self.grad[1] as f64,
+            self.grad[2] as f64,
+        );
+        self.base_mm as f64 + g.dot(offset_mm) * (1.0 / 127.0)
+    }
 }
 
 /// What the builder needs to know about the primitives.
@@ -248,7 +286,7 @@ impl SparseGrid {
         let mut block_list: Vec<u32> = Vec::new();
         let mut sub_list: Vec<u32> = Vec::new();
         let mut values: Vec<f64> = Vec::new();
-        let mut list: Vec<(f64, u32)> = Vec::new();
+        let mut list: Vec<(f64, u32, f64, DVec3)> = Vec::new();
         let mut order: Vec<(f64, u32)> = Vec::new();
         let mut block_cells: Vec<Vec<Candidate>> = vec![Vec::new(); BLOCK_CELLS];
         // Values of `from` at `c` (∞ where the cheap lower bound shows that the value is more
@@ -383,7 +421,7 @@ impl SparseGrid {
                             let lower =
                                 d - half * (g.x.abs() + g.y.abs() + g.z.abs()).min(3f64.sqrt());
                             if lower <= upper + slack {
-                                list.push((lower, i));
+                                list.push((lower, i, d, g));
                             }
                         }
                     }
@@ -391,9 +429,8 @@ impl SparseGrid {
                     let local = (ix - base[0]) as usize
                         | ((iy - base[1]) as usize) << BLOCK_SHIFT
                         | ((iz - base[2]) as usize) << (2 * BLOCK_SHIFT);
-                    block_cells[local].extend(list.iter().map(|&(lower, index)| Candidate {
-                        lower_mm: round_down(lower - slack),
-                        index,
+                    block_cells[local].extend(list.iter().map(|&(lower, index, d, g)| {
+                        Candidate::new(lower, index, d, g, half, slack)
                     }));
                     any = true;
                 }
@@ -431,10 +468,11 @@ impl SparseGrid {
         })
     }
 
-    /// The candidate list of the cell holding `p`, or `None` when that cell is not stored
-    /// (far from every primitive, outside the grid, or `p` not finite).
+    /// The candidate list of the cell holding `p` and `p` minus the cell centre (for
+    /// [`Candidate::bound`]), or `None` when that cell is not stored (far from every
+    /// primitive, outside the grid, or `p` not finite).
     #[inline]
-    pub(crate) fn candidates(&self, p: DVec3) -> Option<&[Candidate]> {
+    pub(crate) fn candidates(&self, p: DVec3) -> Option<(&[Candidate], DVec3)> {
         let q = (p - self.origin) * self.inv_cell;
         // Also rejects NaN.
         if !(q.x >= 0.0 && q.y >= 0.0 && q.z >= 0.0) {
@@ -462,7 +500,8 @@ impl SparseGrid {
         if s == e {
             None
         } else {
-            Some(&self.items[s..e])
+            let offset = (q - DVec3::new(ix as f64, iy as f64, iz as f64) - 0.5) * self.cell_mm;
+            Some((&self.items[s..e], offset))
         }
     }
 
@@ -478,7 +517,8 @@ impl SparseGrid {
             cell_mm: self.cell_mm,
             stored_cells: stored,
             mean_candidates: self.items.len() as f64 / stored.max(1) as f64,
-            bytes: 4 * (self.blocks.len() + self.cell_start.len() + 2 * self.items.len()),
+            bytes: 4 * (self.blocks.len() + self.cell_start.len())
+                + std::mem::size_of::<Candidate>() * self.items.len(),
         }
     }
 }
@@ -555,6 +595,7 @@ mod tests {
             match grid.candidates(p) {
                 Some(list) => {
                     covered += 1;
+                    let (list, offset) = list;
                     let fast = list
                         .iter()
                         .map(|c| f(c.index as usize, p))
@@ -562,6 +603,7 @@ mod tests {
                     assert_eq!(fast, brute, "at {p}");
                     for c in list {
                         assert!(c.lower_mm as f64 <= f(c.index as usize, p));
+                        assert!(c.bound(offset) <= f(c.index as usize, p));
                     }
                 }
                 None => assert!(brute > 1.0 - half_diagonal(0.7), "uncovered near point {p}"),

@@ -372,7 +372,12 @@ fn argmin_all(tris: &[Tri], p: DVec3) -> Option<usize> {
 /// the exact closest point, each triangle is skipped when its plane or its bounding sphere
 /// is already farther than the best distance (strictly: a tie must still be looked at).
 #[inline(always)]
-fn argmin_cell(tris: &[Tri], bounds: &[TriBound], list: &[Candidate], p: DVec3) -> Option<usize> {
+fn argmin_cell(
+    tris: &[Tri],
+    bounds: &[TriBound],
+    (list, offset): (&[Candidate], DVec3),
+    p: DVec3,
+) -> Option<usize> {
     let mut best = f64::INFINITY;
     let mut best_len = f64::INFINITY;
     let mut win = u32::MAX;
@@ -380,6 +385,10 @@ fn argmin_cell(tris: &[Tri], bounds: &[TriBound], list: &[Candidate], p: DVec3) 
         let lower = c.lower_mm as f64;
         if lower > 0.0 && lower * lower > best {
             break;
+        }
+        let here = c.bound(offset);
+        if here > 0.0 && here * here > best * (1.0 + 1e-12) {
+            continue;
         }
         let b = &bounds[c.index as usize];
         let plane = b.normal.dot(p) - b.offset;

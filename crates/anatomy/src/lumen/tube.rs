@@ -281,18 +281,27 @@ fn argmin_all(cones: &[RoundCone], p: DVec3) -> Option<(usize, f64)> {
     win.map(|i| (i, best))
 }
 
-/// The same over a cell's candidates, which are sorted by their lower bound: stop at the
-/// first bound above the best distance (no later candidate can win or tie).
+/// The same over a cell's candidates, which are sorted by their cell-wide lower bound: stop
+/// at the first bound above the best distance (no later candidate can win or tie), and skip
+/// a candidate whose bound at this point is above it.
 ///
 /// (Measured: plain branches beat branch-free updates here; the exit test then does not
 /// wait for each square root, the CPU runs ahead on the predicted path.)
 #[inline(always)]
-fn argmin_cell(cones: &[RoundCone], list: &[Candidate], p: DVec3) -> Option<(usize, f64)> {
+fn argmin_cell(
+    cones: &[RoundCone],
+    (list, offset): (&[Candidate], DVec3),
+    p: DVec3,
+) -> Option<(usize, f64)> {
     let mut best = f64::INFINITY;
     let mut win = u32::MAX;
     for c in list {
         if c.lower_mm as f64 > best {
             break;
+        }
+        // The point's own lower bound (supporting plane): skips most candidates cheaply.
+        if c.bound(offset) > best {
+            continue;
         }
         let d = cones[c.index as usize].distance(p);
         if d < best || (d == best && c.index < win) {
@@ -436,7 +445,7 @@ impl TubeLumen {
     #[doc(hidden)]
     pub fn debug_stage(&self, p: DVec3, stage: u8) -> f64 {
         match stage {
-            0 => self.grid.candidates(p).map_or(0, |l| l.len()) as f64,
+            0 => self.grid.candidates(p).map_or(0, |l| l.0.len()) as f64,
             1 => self
                 .grid
                 .candidates(p)
@@ -449,12 +458,15 @@ impl TubeLumen {
     #[doc(hidden)]
     pub fn debug_counts(&self, p: DVec3) -> (usize, usize) {
         match self.grid.candidates(p) {
-            Some(list) => {
+            Some((list, off)) => {
                 let mut best = f64::INFINITY;
                 let mut n = 0;
                 for c in list {
                     if c.lower_mm as f64 > best {
                         break;
+                    }
+                    if c.bound(off) > best {
+                        continue;
                     }
                     n += 1;
                     best = best.min(self.cones[c.index as usize].distance(p));
