@@ -471,7 +471,7 @@ impl SparseGrid {
     /// The candidate list of the cell holding `p` and `p` minus the cell centre (for
     /// [`Candidate::bound`]), or `None` when that cell is not stored (far from every
     /// primitive, outside the grid, or `p` not finite).
-    #[inline]
+    #[inline(always)]
     pub(crate) fn candidates(&self, p: DVec3) -> Option<(&[Candidate], DVec3)> {
         let q = (p - self.origin) * self.inv_cell;
         // Also rejects NaN.

@@ -442,41 +442,6 @@ impl TubeLumen {
         &self.centerline
     }
 
-    #[doc(hidden)]
-    pub fn debug_stage(&self, p: DVec3, stage: u8) -> f64 {
-        match stage {
-            0 => self.grid.candidates(p).map_or(0, |l| l.0.len()) as f64,
-            1 => self
-                .grid
-                .candidates(p)
-                .and_then(|l| argmin_cell(&self.cones, l, p))
-                .map_or(0.0, |x| x.1),
-            _ => self.wall(p).signed_distance_mm,
-        }
-    }
-
-    #[doc(hidden)]
-    pub fn debug_counts(&self, p: DVec3) -> (usize, usize) {
-        match self.grid.candidates(p) {
-            Some((list, off)) => {
-                let mut best = f64::INFINITY;
-                let mut n = 0;
-                for c in list {
-                    if c.lower_mm as f64 > best {
-                        break;
-                    }
-                    if c.bound(off) > best {
-                        continue;
-                    }
-                    n += 1;
-                    best = best.min(self.cones[c.index as usize].distance(p));
-                }
-                (list.len(), n)
-            }
-            None => (0, 0),
-        }
-    }
-
     /// Cell edge used by the index, mm (the requested one unless the tree is huge).
     pub fn cell_mm(&self) -> f64 {
         self.grid.cell_mm()
