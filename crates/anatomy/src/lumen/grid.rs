@@ -46,6 +46,8 @@ use glam::DVec3;
 
 use crate::error::{AnatomyError, Result};
 
+/// Primitives whose corner maxima are tried for a cell's upper bound U.
+const UPPER_TRIES: usize = 4;
 /// Marks an unoccupied block.
 const EMPTY: u32 = u32::MAX;
 /// log2 of the block edge in cells.
@@ -283,50 +285,49 @@ impl SparseGrid {
         let mut blocks = vec![EMPTY; nblocks];
         let mut cell_start: Vec<u32> = Vec::new();
         let mut items: Vec<Candidate> = Vec::new();
-        let mut block_list: Vec<u32> = Vec::new();
-        let mut sub_list: Vec<u32> = Vec::new();
-        let mut values: Vec<f64> = Vec::new();
         let mut list: Vec<(f64, u32, f64, DVec3)> = Vec::new();
-        let mut order: Vec<(f64, u32)> = Vec::new();
         let mut block_cells: Vec<Vec<Candidate>> = vec![Vec::new(); BLOCK_CELLS];
-        // Values of `from` at `c` (∞ where the cheap lower bound shows that the value is more
-        // than `band` above the minimum) and that minimum.
-        let scan = |from: &[u32], c: DVec3, band: f64, values: &mut Vec<f64>| -> f64 {
-            values.clear();
+        // Scan `from`, a list of (value at the parent region's centre, primitive) sorted
+        // ascending, at `c`, which is `dist` from that centre. By the Lipschitz bound an entry
+        // whose parent value exceeds the running minimum + `dist` + `band` is more than `band`
+        // above the minimum here, and so is every later entry: the scan stops. Entries whose
+        // cheap lower bound already shows that are skipped. Leaves the visited (value here,
+        // primitive) pairs within `band` of the minimum in `out`, ascending; returns the minimum.
+        let scan = |from: &[(f64, u32)],
+                    c: DVec3,
+                    dist: f64,
+                    band: f64,
+                    sorted: bool,
+                    out: &mut Vec<(f64, u32)>|
+         -> f64 {
+            out.clear();
             let mut min = f64::INFINITY;
-            for &i in from {
-                let v = if lower(i as usize, c) > min + band + slack {
-                    f64::INFINITY
-                } else {
-                    eval(i as usize, c)
-                };
+            for &(parent, i) in from {
+                if parent - dist > min + band + slack {
+                    break;
+                }
+                if lower(i as usize, c) > min + band + slack {
+                    continue;
+                }
+                let v = eval(i as usize, c);
                 min = min.min(v);
-                values.push(v);
+                out.push((v, i));
+            }
+            out.retain(|x| x.0 <= min + band + slack);
+            let by_value = |x: &(f64, u32), y: &(f64, u32)| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1));
+            if sorted {
+                out.sort_unstable_by(by_value);
+            } else if out.len() > UPPER_TRIES {
+                // Only the nearest few need to come first (for U).
+                out.select_nth_unstable_by(UPPER_TRIES, by_value);
+                out[..UPPER_TRIES].sort_unstable_by(by_value);
             }
             min
         };
-        // Keep the entries of `from` whose value at `c` is within `band` of the minimum there,
-        // nearest first (so that the next level's scan finds its minimum early).
-        let filter = |from: &[u32],
-                      c: DVec3,
-                      band: f64,
-                      values: &mut Vec<f64>,
-                      order: &mut Vec<(f64, u32)>,
-                      out: &mut Vec<u32>|
-         -> f64 {
-            let min = scan(from, c, band, values);
-            order.clear();
-            order.extend(
-                from.iter()
-                    .zip(values.iter())
-                    .filter(|(_, v)| **v <= min + band + slack)
-                    .map(|(i, v)| (*v, *i)),
-            );
-            order.sort_unstable_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
-            out.clear();
-            out.extend(order.iter().map(|x| x.1));
-            min
-        };
+        let mut assigned: Vec<(f64, u32)> = Vec::new();
+        let mut block_list: Vec<(f64, u32)> = Vec::new();
+        let mut sub_list: Vec<(f64, u32)> = Vec::new();
+        let mut here: Vec<(f64, u32)> = Vec::new();
         let mut k = 0;
         while k < block_prims.len() {
             let id = block_prims[k].0;
@@ -334,19 +335,21 @@ impl SparseGrid {
             while e < block_prims.len() && block_prims[e].0 == id {
                 e += 1;
             }
-            let assigned: Vec<u32> = block_prims[k..e].iter().map(|x| x.1).collect();
+            assigned.clear();
+            assigned.extend(block_prims[k..e].iter().map(|x| (f64::NEG_INFINITY, x.1)));
             k = e;
             let bx = id % bdims[0];
             let by = (id / bdims[0]) % bdims[1];
             let bz = id / (bdims[0] * bdims[1]);
             let base = [bx * BLOCK, by * BLOCK, bz * BLOCK];
-            let centre = origin + (DVec3::new(bx as f64, by as f64, bz as f64) + 0.5) * block_mm;
-            let min = filter(
+            let block_centre =
+                origin + (DVec3::new(bx as f64, by as f64, bz as f64) + 0.5) * block_mm;
+            let min = scan(
                 &assigned,
-                centre,
+                block_centre,
+                0.0,
                 2.0 * r_block + 2.0 * h,
-                &mut values,
-                &mut order,
+                true,
                 &mut block_list,
             );
             if min - r_block > spec.cover_mm {
@@ -362,14 +365,14 @@ impl SparseGrid {
                     base[1] + 2 * ((sub >> 1) & 1),
                     base[2] + 2 * (sub >> 2),
                 ];
-                let centre = origin
+                let sub_centre = origin
                     + DVec3::new(s0[0] as f64 + 1.0, s0[1] as f64 + 1.0, s0[2] as f64 + 1.0) * cell;
-                let min = filter(
+                let min = scan(
                     &block_list,
-                    centre,
+                    sub_centre,
+                    sub_centre.distance(block_centre) * (1.0 + 1e-12),
                     2.0 * r_sub + 2.0 * h,
-                    &mut values,
-                    &mut order,
+                    true,
                     &mut sub_list,
                 );
                 if min - r_sub > spec.cover_mm {
@@ -386,24 +389,25 @@ impl SparseGrid {
                     }
                     let c = centre_of(ix, iy, iz);
                     // Candidates have f(c) ≤ U + h ≤ min + 2h.
-                    let min = scan(&sub_list, c, 2.0 * h, &mut values);
+                    let min = scan(
+                        &sub_list,
+                        c,
+                        c.distance(sub_centre) * (1.0 + 1e-12),
+                        2.0 * h,
+                        false,
+                        &mut here,
+                    );
                     if min > spec.cover_mm {
                         continue;
                     }
                     // U = min over primitives of their maximum over the corners. A corner
                     // maximum is ≥ the centre value, so visit primitives by increasing f(c)
-                    // and stop at the first f(c) ≥ U.
-                    order.clear();
-                    order.extend(
-                        sub_list
-                            .iter()
-                            .zip(&values)
-                            .filter(|(_, d)| **d <= min + h + slack)
-                            .map(|(&i, &d)| (d, i)),
-                    );
-                    order.sort_unstable_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
+                    // (the first few of `here` are sorted) and stop at the first f(c) ≥ U.
+                    // Looking at only the nearest few still gives an upper bound (a slightly
+                    // larger U only adds candidates) and saves most corner evaluations on
+                    // fine meshes.
                     let mut upper = f64::INFINITY;
-                    for &(d, i) in &order {
+                    for &(d, i) in here.iter().take(UPPER_TRIES) {
                         if d >= upper {
                             break;
                         }
@@ -414,15 +418,15 @@ impl SparseGrid {
                         upper = upper.min(worst);
                     }
                     list.clear();
-                    for (&i, &d) in sub_list.iter().zip(&values) {
+                    for &(d, i) in &here {
                         // L ≥ f(c) − h, so only these can pass; then the exact bound.
-                        if d - h <= upper + slack {
-                            let g = grad(i as usize, c);
-                            let lower =
-                                d - half * (g.x.abs() + g.y.abs() + g.z.abs()).min(3f64.sqrt());
-                            if lower <= upper + slack {
-                                list.push((lower, i, d, g));
-                            }
+                        if d - h > upper + slack {
+                            continue;
+                        }
+                        let g = grad(i as usize, c);
+                        let lower = d - half * (g.x.abs() + g.y.abs() + g.z.abs()).min(3f64.sqrt());
+                        if lower <= upper + slack {
+                            list.push((lower, i, d, g));
                         }
                     }
                     list.sort_unstable_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
