@@ -27,14 +27,20 @@ mod paths;
 mod render;
 mod tree;
 
-pub use builtin::{builtin_case, BUILTIN_NAMES};
+pub use augment::{augment, augment_factors, scale, scale_center};
+pub use builtin::{builtin_case, builtin_params, BuiltinSpec, BUILTIN_NAMES, BUILTIN_SPECS};
 pub use case::{
     standard_insertion, standard_targets, Case, Insertion, Provenance, Target, CASE_FORMAT_VERSION,
     INSERTION_ARC_MM, TARGETS_PER_SIDE,
 };
 pub use error::{AnatomyError, Result};
+pub use generate::{
+    generate, generate_detailed, Generated, GeneratorParams, SideSpec, SideVariant, SiphonShape,
+    MAX_TORTUOSITY, MIN_TORTUOSITY,
+};
 pub use lumen::{Lumen, WallSample};
 pub use mesh::TriMesh;
+pub use morphometry::{morphometry, tortuosity, Morphometry, ANGLE_CHORD_MM};
 pub use tree::{
     Artery, Branch, BranchEnd, BranchId, IcaSegment, Joint, Label, SegmentMark, Side, VesselTree,
 };
