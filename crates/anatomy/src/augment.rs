@@ -75,7 +75,8 @@ pub fn scale(case: &Case, height: f64, width: f64) -> Result<Case> {
     }
     let c = scale_center(case);
     let s = DVec3::new(width, 1.0, height);
-    let map = |p: DVec3| c + (p - c) * s;
+    // p·s + c·(1 − s): the same affine map as c + (p − c)·s, exact where a factor is 1.
+    let map = |p: DVec3| p * s + c * (DVec3::ONE - s);
     let mut out = case.clone();
     for b in &mut out.tree.branches {
         for p in &mut b.points_mm {

@@ -78,7 +78,7 @@ impl DistalDraws {
             a1_angle_deg: d.normal(88.0, 6.0, 74.0, 102.0),
             a1_radius: d.normal(1.05, 0.1, 0.8, 1.3),
             a2_len: d.normal(35.0, 4.0, 25.0, 45.0),
-            a2_dx: d.normal(1.5, 0.7, 0.5, 3.0),
+            a2_dx: d.normal(3.0, 1.0, 1.5, 5.0),
             oph_radius: d.normal(0.7, 0.07, 0.55, 0.85),
             oph_len: d.normal(18.0, 2.0, 14.0, 22.0),
             oph_angle_deg: d.normal(80.0, 6.0, 65.0, 95.0),
@@ -235,7 +235,7 @@ pub(crate) fn build_side(
     // A1: leaves the terminus medially and anteriorly, ends at the A1/A2 junction heading
     // anterior-superior; the A2 continues from there.
     let a1_dir0 = turn(t_end, MEDIAL + ANTERIOR * 0.6, d.a1_angle_deg.to_radians());
-    let j_dir = DVec3::new(0.0, -0.55, 0.85).normalize();
+    let j_dir = DVec3::new(0.12, -0.55, 0.85).normalize();
     let a1_dense = hermite_dirs(term, a1_dir0, junction, j_dir, 1.0);
     let r_a2 = 0.95 * d.a1_radius;
     let r_a1 = d.a1_radius.min(0.85 * r_term);

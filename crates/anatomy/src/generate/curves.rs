@@ -54,6 +54,39 @@ pub fn resample(points: &[DVec3], spacing_mm: f64, min_segments: usize) -> (Vec<
     (out, h)
 }
 
+/// Like [`resample`] (at least 2 segments), also interpolating a per-point attribute
+/// linearly in arc length. Returns points, attribute values and the spacing used, mm.
+pub fn resample_with(
+    points: &[DVec3],
+    attr: &[f64],
+    spacing_mm: f64,
+) -> (Vec<DVec3>, Vec<f64>, f64) {
+    let cum = cumulative(points);
+    let len = *cum.last().unwrap_or(&0.0);
+    let n = ((len / spacing_mm).ceil() as usize).max(2);
+    let h = len / n as f64;
+    let mut out = Vec::with_capacity(n + 1);
+    let mut vals = Vec::with_capacity(n + 1);
+    let mut seg = 0;
+    for i in 0..=n {
+        let s = if i == n { len } else { i as f64 * h };
+        while seg + 2 < points.len() && cum[seg + 1] < s {
+            seg += 1;
+        }
+        let (a, b) = (cum[seg], cum[seg + 1]);
+        let t = if b > a {
+            ((s - a) / (b - a)).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        out.push(points[seg].lerp(points[seg + 1], t));
+        vals.push(attr[seg] + t * (attr[seg + 1] - attr[seg]));
+    }
+    out[0] = points[0];
+    out[n] = points[points.len() - 1];
+    (out, vals, h)
+}
+
 /// Centripetal Catmull–Rom spline through `ctrl[1..n-1]`; `ctrl[0]` and `ctrl[n-1]` are
 /// phantom points that only set the end tangents. Each span is sampled every ≈`step_mm`.
 /// Returns the dense points and, for each interior control point, its index in them.

@@ -3,9 +3,9 @@
 //! Built in a side-local frame (ℓ, y, z): ℓ is the distance from the midline (lateral
 //! positive), y and z are LPS (posterior, superior). The caller mirrors ℓ onto ±x.
 
-use glam::DVec3;
+use glam::{DQuat, DVec3};
 
-use super::curves::{catmull_rom, cumulative, perpendicular, resample, smoothstep};
+use super::curves::{catmull_rom, cumulative, perpendicular, resample, resample_with, smoothstep};
 use super::{Draw, GeneratorParams, SideDraws, SiphonShape};
 use crate::error::{AnatomyError, Result};
 use crate::morphometry::tortuosity;
@@ -16,16 +16,26 @@ pub const MIN_TORTUOSITY: f64 = 1.02;
 /// Largest ICA tortuosity the generator accepts as a request.
 pub const MAX_TORTUOSITY: f64 = 2.5;
 
-/// Range of the shape knob: below 0.3 the siphon is barely there; above 4 the cervical coil
-/// (18 mm) is as large as any reported.
-const KNOB_MIN: f64 = 0.3;
-const KNOB_MAX: f64 = 5.0;
 /// Cervical coil amplitude per unit of knob above 1, mm.
 const COIL_MM_PER_KNOB: f64 = 5.0;
 /// How much deeper the petrous and siphon curves get as the knob goes from 1 to 2.
 const SIPHON_GAIN_ABOVE_ONE: f64 = 0.25;
+/// The origin radius eases to the cavernous radius over this arc length at most, mm (the
+/// carotid bulb and the proximal cervical ICA).
+const BULB_MM: f64 = 60.0;
+/// The cavernous-to-terminus taper is applied over at most this length, mm (the
+/// literature's 33 ± 6 mm), so long siphons do not get over-wide.
+const TAPER_SPAN_MM: f64 = 33.0;
+/// Length over which the cervical ICA is turned back to its natural orientation below the
+/// skull base, mm (a gentle bend; see [`shaped`]).
+const REALIGN_MM: f64 = 25.0;
+/// Bends of the natural course are widened to at least this many lumen radii (so that
+/// even at the largest curvature gain, 1.25, they stay above 1.25 radii).
+const NATURAL_MIN_BEND: f64 = 1.6;
+/// Iteration cap of the bend relaxation (it typically needs a few dozen).
+const RELAX_MAX_ITERATIONS: usize = 400;
 /// Dense sampling step of the natural course, mm.
-const DENSE_STEP_MM: f64 = 0.25;
+const DENSE_STEP_MM: f64 = 0.5;
 /// The last part of the ICA that keeps its natural shape whatever the knob (the
 /// supraclinoid segment, so the terminus geometry is stable): weight ramps over
 /// [S − END_KEEP_FROM, S − END_KEEP_TO] of the natural length S.
@@ -33,34 +43,33 @@ const END_KEEP_FROM_MM: f64 = 20.0;
 const END_KEEP_TO_MM: f64 = 8.0;
 
 /// Siphon landmark templates (dy, dz) in mm relative to the clinoid point (C6 start),
-/// ordered from distal (just below the clinoid) to proximal (toward the petrous apex).
+/// ordered from distal (just below the clinoid: the anterior genu) to proximal (the top of
+/// the posterior bend, where the ascending cavernous segment turns forward). The petrous
+/// apex (foramen lacerum) lies [`LACERUM_BELOW_BEND`] below the last point.
 fn siphon_template(shape: SiphonShape) -> &'static [(f64, f64)] {
     match shape {
         SiphonShape::U => &[
             (-5.0, -2.5),
             (-6.5, -6.0),
-            (-4.0, -9.5),
-            (2.0, -10.5),
-            (8.0, -10.0),
-            (12.0, -12.0),
-            (12.5, -17.0),
+            (-4.5, -9.5),
+            (1.0, -11.0),
+            (7.0, -11.0),
+            (11.0, -12.5),
         ],
         SiphonShape::V => &[
             (-4.5, -3.0),
             (-5.5, -6.5),
-            (0.0, -10.0),
-            (6.0, -13.0),
-            (10.0, -16.0),
-            (11.5, -19.0),
+            (-1.0, -10.0),
+            (4.5, -13.0),
+            (9.0, -15.5),
         ],
         SiphonShape::C => &[
             (-5.5, -2.0),
             (-8.0, -6.0),
-            (-6.5, -11.0),
-            (-1.0, -14.0),
-            (5.0, -15.0),
-            (10.0, -16.5),
-            (12.0, -19.0),
+            (-7.0, -11.0),
+            (-2.5, -14.5),
+            (3.5, -16.0),
+            (9.0, -16.5),
         ],
         SiphonShape::S => &[
             (-5.0, -2.5),
@@ -68,12 +77,15 @@ fn siphon_template(shape: SiphonShape) -> &'static [(f64, f64)] {
             (-3.0, -9.5),
             (2.0, -8.5),
             (6.0, -10.5),
-            (7.0, -15.0),
-            (10.0, -18.5),
-            (12.5, -19.5),
+            (7.5, -14.5),
+            (11.0, -17.0),
         ],
     }
 }
+
+/// Offset (dy, dz) of the petrous apex from the last siphon landmark, mm: the ascending
+/// cavernous segment rises about 7 mm from the foramen lacerum to the posterior bend.
+const LACERUM_BELOW_BEND: (f64, f64) = (1.5, -7.0);
 
 /// Random draws for one ICA (side-local frame, mm).
 #[derive(Clone, Debug)]
@@ -112,14 +124,14 @@ impl IcaDraws {
         )
         .normalize();
         let supraclinoid_len = d.normal(12.0, 2.0, 9.0, 16.0);
-        let siphon_scale = d.normal(1.0, 0.1, 0.8, 1.2);
+        let siphon_scale = d.normal(1.3, 0.1, 1.1, 1.5);
         let mut siphon_jitter = [(0.0, 0.0); 8];
         for j in &mut siphon_jitter {
             *j = (d.normal(0.0, 0.5, -1.0, 1.0), d.normal(0.0, 0.5, -1.0, 1.0));
         }
         let lacerum_ell = d.normal(12.5, 1.0, 10.5, 14.5);
-        let lacerum_dy = d.normal(13.0, 1.5, 10.0, 16.0);
-        let lacerum_dz = d.normal(-22.0, 2.0, -26.0, -19.0);
+        let lacerum_dy = d.normal(0.0, 1.0, -1.5, 1.5);
+        let lacerum_dz = d.normal(0.0, 1.0, -2.0, 2.0);
         let petrous_h_len = d.normal(20.0, 2.5, 15.0, 25.0);
         let petrous_h_dir = DVec3::new(
             0.65 + d.normal(0.0, 0.08, -0.15, 0.15),
@@ -163,22 +175,95 @@ impl IcaDraws {
 struct Natural {
     /// Dense natural centerline, side-local frame, mm.
     points: Vec<DVec3>,
-    /// Straight origin–terminus line at the same arc-length fractions.
-    chord: Vec<DVec3>,
-    /// Weight in [0, 1] that keeps the natural shape near the terminus.
+    /// Lumen radius at each dense point, mm.
+    radii: Vec<f64>,
+    /// Length of segment j (points j → j + 1), mm.
+    steps: Vec<f64>,
+    /// Turn from segment j to j + 1: angle (rad) and axis in the segments' parallel-transport
+    /// frame (frame-independent, see [`shaped`]).
+    turns: Vec<(f64, DVec3)>,
+    /// Orientation of the last segment's parallel-transport frame (x axis = tangent).
+    end_frame: DQuat,
+    /// Orientation of the natural frame at the skull base (petrous start).
+    skull_base_frame: DQuat,
+    /// Weight in [0, 1] (per turn) that keeps the natural shape near the terminus.
     keep: Vec<f64>,
-    /// Unit-amplitude cervical coil offset at each point.
-    coil: Vec<DVec3>,
+    /// Cervical coil envelope and phase (rad) at each point (envelope 0 outside the coil).
+    coil: Vec<(f64, f64)>,
     /// Dense indices where the petrous, cavernous and supraclinoid segments start.
     marks: [usize; 3],
+    /// +1 or −1: the coil's winding sense.
+    coil_handedness: f64,
 }
 
-fn natural(a: &IcaDraws, shape: SiphonShape) -> Natural {
+/// Circumradius of three points, mm (infinite when collinear).
+fn circumradius(a: DVec3, b: DVec3, c: DVec3) -> f64 {
+    let area2 = (b - a).cross(c - a).length();
+    if area2 < 1e-12 {
+        f64::INFINITY
+    } else {
+        a.distance(b) * b.distance(c) * c.distance(a) / (2.0 * area2)
+    }
+}
+
+/// Relax a ≈1 mm polyline where its bend radius (over ±2 points) is below `r_min[i]`:
+/// local Laplacian smoothing until every bend is wide enough (end points fixed).
+fn relax(mut pts: Vec<DVec3>, r_min: &[f64]) -> Vec<DVec3> {
+    let n = pts.len();
+    let m = 2;
+    let mut flag = vec![false; n];
+    for _ in 0..RELAX_MAX_ITERATIONS {
+        flag.iter_mut().for_each(|f| *f = false);
+        let mut any = false;
+        for i in m..n.saturating_sub(m) {
+            let r = circumradius(pts[i - m], pts[i], pts[i + m]).min(circumradius(
+                pts[i - 1],
+                pts[i],
+                pts[i + 1],
+            ));
+            if r < r_min[i] {
+                any = true;
+                flag[i - m..=i + m].iter_mut().for_each(|f| *f = true);
+            }
+        }
+        if !any {
+            break;
+        }
+        let old = pts.clone();
+        for j in 1..n - 1 {
+            if flag[j] {
+                pts[j] = old[j] + ((old[j - 1] + old[j + 1]) * 0.5 - old[j]) * 0.5;
+            }
+        }
+    }
+    pts
+}
+
+/// The ICA radius profile at arc length `s` of a course of length `len` whose cavernous
+/// segment starts at `s_cav`: `r0` at the origin easing to the cavernous radius within
+/// [`BULB_MM`], then a linear taper to `r_end` (the MCA radius) at the terminus.
+fn radius_at(s: f64, len: f64, s_cav: f64, r0: f64, r_end: f64, taper: f64) -> f64 {
+    let r_cav =
+        (r_end + taper * (len - s_cav).min(TAPER_SPAN_MM)).clamp(r0.min(r_end), r0.max(r_end));
+    if s <= s_cav {
+        r0 + (r_cav - r0) * smoothstep(s / s_cav.min(BULB_MM))
+    } else {
+        r_cav + (r_end - r_cav) * ((s - s_cav) / (len - s_cav)).clamp(0.0, 1.0)
+    }
+}
+
+fn natural(sd: &SideDraws, taper: f64) -> Natural {
+    let a = &sd.ica;
     let t = a.terminus;
     let c6 = t - a.supraclinoid_dir * a.supraclinoid_len;
-    let la = DVec3::new(a.lacerum_ell, c6.y + a.lacerum_dy, c6.z + a.lacerum_dz);
-    let template = siphon_template(shape);
+    let template = siphon_template(sd.siphon_shape);
     let n = template.len();
+    let (last_dy, last_dz) = template[n - 1];
+    let la = DVec3::new(
+        a.lacerum_ell,
+        c6.y + a.siphon_scale * last_dy + LACERUM_BELOW_BEND.0 + a.lacerum_dy,
+        c6.z + a.siphon_scale * last_dz + LACERUM_BELOW_BEND.1 + a.lacerum_dz,
+    );
     let siphon: Vec<DVec3> = template
         .iter()
         .enumerate()
@@ -188,8 +273,8 @@ fn natural(a: &IcaDraws, shape: SiphonShape) -> Natural {
             let (jy, jz) = a.siphon_jitter[i];
             DVec3::new(
                 ell,
-                c6.y + a.siphon_scale * dy + jy,
-                c6.z + a.siphon_scale * dz + jz,
+                c6.y + a.siphon_scale * dy + 0.4 * jy,
+                c6.z + a.siphon_scale * dz + 0.4 * jz,
             )
         })
         .collect();
@@ -205,47 +290,101 @@ fn natural(a: &IcaDraws, shape: SiphonShape) -> Natural {
     ctrl.push(c6);
     ctrl.push(t);
     ctrl.push(t + a.supraclinoid_dir * 10.0);
-    let (points, cmarks) = catmull_rom(&ctrl, DENSE_STEP_MM);
-    // cmarks[k] is the dense index of ctrl[k + 1]: o=0, c1, c2, sb=3, gp, la=5, …, c6.
-    let marks = [cmarks[3], cmarks[5], cmarks[cmarks.len() - 2]];
+    // Stage 1: a ≈1 mm spline through the landmarks; cmarks[k] is the index of ctrl[k + 1]
+    // (o = 0, c1, c2, sb = 3, gp, la = 5, …, c6 = second to last).
+    let (coarse, cmarks) = catmull_rom(&ctrl, 1.0);
+    let coarse_marks = [cmarks[3], cmarks[5], cmarks[cmarks.len() - 2]];
+    // Stage 2: widen any bend tighter than NATURAL_MIN_BEND lumen radii.
+    let cum = cumulative(&coarse);
+    let len = *cum.last().unwrap();
+    let s_cav = cum[coarse_marks[1]];
+    let (r0, r_end) = (sd.ica_radius_mm, sd.mca_radius_mm);
+    let r_min: Vec<f64> = cum
+        .iter()
+        .map(|s| NATURAL_MIN_BEND * radius_at(*s, len, s_cav, r0, r_end, taper))
+        .collect();
+    let relaxed = relax(coarse, &r_min);
+    // Stage 3: a dense spline through the relaxed points.
+    let k = relaxed.len();
+    let mut ctrl = Vec::with_capacity(k + 2);
+    ctrl.push(relaxed[0] * 2.0 - relaxed[1]);
+    ctrl.extend_from_slice(&relaxed);
+    ctrl.push(relaxed[k - 1] * 2.0 - relaxed[k - 2]);
+    let (points, dmarks) = catmull_rom(&ctrl, DENSE_STEP_MM);
+    let marks = coarse_marks.map(|m| dmarks[m]);
 
     let cum = cumulative(&points);
     let total = *cum.last().unwrap();
-    let (p0, p1) = (points[0], *points.last().unwrap());
-    let chord = cum.iter().map(|s| p0.lerp(p1, s / total)).collect();
-    let keep = cum
+    let s_cav = cum[marks[1]];
+    let radii = cum
         .iter()
-        .map(|s| smoothstep((s - (total - END_KEEP_FROM_MM)) / (END_KEEP_FROM_MM - END_KEEP_TO_MM)))
+        .map(|s| radius_at(*s, total, s_cav, r0, r_end, taper))
         .collect();
-    // Helical coil around the cervical axis over [25 mm, skull base − 8 mm].
-    let axis = (sb - o).normalize();
-    let e1 = perpendicular(DVec3::X, axis);
-    let e2 = axis.cross(e1) * if a.coil_right_handed { 1.0 } else { -1.0 };
+    let steps: Vec<f64> = points.windows(2).map(|w| w[0].distance(w[1])).collect();
+    let tangents: Vec<DVec3> = points
+        .windows(2)
+        .map(|w| (w[1] - w[0]) / w[0].distance(w[1]))
+        .collect();
+    // Parallel-transport frames along the segments, and each turn's axis in them.
+    let mut frame = DQuat::from_rotation_arc(DVec3::X, tangents[0]);
+    let mut turns = Vec::with_capacity(tangents.len().saturating_sub(1));
+    let mut skull_base_frame = frame;
+    for (j, w) in tangents.windows(2).enumerate() {
+        if j == marks[0] {
+            skull_base_frame = frame;
+        }
+        let axis = w[0].cross(w[1]);
+        let angle = axis.length().atan2(w[0].dot(w[1]));
+        if axis.length() < 1e-12 {
+            turns.push((0.0, DVec3::Y));
+            continue;
+        }
+        let axis = axis.normalize();
+        turns.push((angle, frame.inverse() * axis));
+        frame = (DQuat::from_axis_angle(axis, angle) * frame).normalize();
+    }
+    // Keep the natural curvature near the terminus and below the skull base (the cervical
+    // segment keeps its shape; only its coil changes).
+    let s_sb = cum[marks[0]];
+    let keep = cum[1..cum.len() - 1]
+        .iter()
+        .map(|s| {
+            let end =
+                smoothstep((s - (total - END_KEEP_FROM_MM)) / (END_KEEP_FROM_MM - END_KEEP_TO_MM));
+            let neck = smoothstep((s_sb - s) / 5.0);
+            end.max(neck)
+        })
+        .collect();
+    // Helical coil over [25 mm, skull base − 8 mm] of the cervical segment.
     let (sa, sbm) = (25.0, cum[marks[0]] - 8.0);
     let coil = cum
         .iter()
         .map(|s| {
             if sbm <= sa || *s <= sa || *s >= sbm {
-                return DVec3::ZERO;
+                return (0.0, 0.0);
             }
             let v = (s - sa) / (sbm - sa);
             let env = (std::f64::consts::PI * v).sin().powi(2);
-            let ph = std::f64::consts::TAU * a.coil_turns * v + a.coil_phase;
-            (e1 * ph.cos() + e2 * ph.sin()) * env
+            (env, std::f64::consts::TAU * a.coil_turns * v + a.coil_phase)
         })
         .collect();
     Natural {
         points,
-        chord,
+        radii,
+        steps,
+        turns,
+        end_frame: frame,
+        skull_base_frame,
         keep,
         coil,
         marks,
+        coil_handedness: if a.coil_right_handed { 1.0 } else { -1.0 },
     }
 }
 
-/// Scale of the landmarks' offsets from the chord at knob `k`: `k` up to 1, then up to
-/// [`SIPHON_GAIN_ABOVE_ONE`] more between knob 1 and 2.
-fn offset_scale(k: f64) -> f64 {
+/// Curvature gain at knob `k`: `k` up to 1, then up to [`SIPHON_GAIN_ABOVE_ONE`] more
+/// between knob 1 and 2.
+fn curvature_gain(k: f64) -> f64 {
     if k <= 1.0 {
         k
     } else {
@@ -254,16 +393,55 @@ fn offset_scale(k: f64) -> f64 {
 }
 
 /// The dense ICA for knob `k`.
+///
+/// Every turn of the natural course is scaled by the curvature gain (blended back to 1 near
+/// the terminus) and the course is re-integrated from the terminus backward in its
+/// parallel-transport frame: arc length is kept, curvature is scaled exactly (so a flatter
+/// ICA never gets a tighter bend), and the terminus and its tangent never move. Above knob 1
+/// a cervical coil of amplitude (k − 1) × [`COIL_MM_PER_KNOB`] is added.
 fn shaped(nat: &Natural, k: f64) -> Vec<DVec3> {
-    let w = offset_scale(k);
+    let g = curvature_gain(k);
+    let n = nat.points.len();
+    let mut pts = vec![DVec3::ZERO; n];
+    pts[n - 1] = nat.points[n - 1];
+    let mut frame = nat.end_frame;
+    pts[n - 2] = pts[n - 1] - (frame * DVec3::X) * nat.steps[n - 2];
+    let sb = nat.marks[0];
+    let fix_steps = ((REALIGN_MM / DENSE_STEP_MM).round() as usize).clamp(1, sb.max(1));
+    let mut fix = DQuat::IDENTITY;
+    for j in (0..n - 2).rev() {
+        // Turn j goes from segment j to segment j + 1; undo it (scaled) to get segment j.
+        let (angle, local_axis) = nat.turns[j];
+        if angle != 0.0 {
+            let e = nat.keep[j];
+            let w = g + (1.0 - g) * e;
+            let axis = frame * local_axis;
+            frame = (DQuat::from_axis_angle(axis, -w * angle) * frame).normalize();
+        }
+        if j == sb {
+            // The scaled turns above the skull base changed the direction the course arrives
+            // from; turn it back gradually over REALIGN_MM so the cervical ICA keeps its
+            // natural orientation (the neck stays below the skull base).
+            let (axis, angle) = (nat.skull_base_frame * frame.inverse()).to_axis_angle();
+            fix = DQuat::from_axis_angle(axis, angle / fix_steps as f64);
+        }
+        if j < sb && j + fix_steps >= sb {
+            frame = (fix * frame).normalize();
+        }
+        pts[j] = pts[j + 1] - (frame * DVec3::X) * nat.steps[j];
+    }
     let amp = (k - 1.0).max(0.0) * COIL_MM_PER_KNOB;
-    nat.points
-        .iter()
-        .zip(&nat.chord)
-        .zip(&nat.keep)
-        .zip(&nat.coil)
-        .map(|(((p, c), e), coil)| *c + (*p - *c) * (w + (1.0 - w) * e) + *coil * amp)
-        .collect()
+    if amp > 0.0 {
+        let axis = (pts[nat.marks[0]] - pts[0]).normalize();
+        let e1 = perpendicular(DVec3::X, axis);
+        let e2 = axis.cross(e1) * nat.coil_handedness;
+        for (p, (env, ph)) in pts.iter_mut().zip(&nat.coil) {
+            if *env > 0.0 {
+                *p += (e1 * ph.cos() + e2 * ph.sin()) * (amp * env);
+            }
+        }
+    }
+    pts
 }
 
 /// An ICA built for one side (side-local frame).
@@ -282,31 +460,58 @@ fn tortuosity_at(nat: &Natural, k: f64, spacing: f64) -> f64 {
     tortuosity(&pts).unwrap_or(f64::INFINITY)
 }
 
+/// The solve stops when the tortuosity is within this of the target.
+const SOLVE_TOLERANCE: f64 = 1e-6;
+
+/// Knob values scanned to bracket the target before bisection.
+const KNOB_GRID: [f64; 14] = [
+    0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0, 1.25, 1.5, 2.0, 3.0, 4.0, 5.0,
+];
+
 /// Solve the knob for `target` by a bracketing scan and bisection. Returns the knob, or the
 /// reachable range when the target lies outside it.
 fn solve_knob(nat: &Natural, target: f64, spacing: f64) -> std::result::Result<f64, (f64, f64)> {
-    let mut ks: Vec<f64> = (0..=7).map(|i| KNOB_MIN + 0.1 * i as f64).collect();
-    ks.extend((1..=16).map(|i| 1.0 + 0.25 * i as f64));
-    let ts: Vec<f64> = ks.iter().map(|k| tortuosity_at(nat, *k, spacing)).collect();
+    let ts: Vec<f64> = KNOB_GRID
+        .iter()
+        .map(|k| tortuosity_at(nat, *k, spacing))
+        .collect();
     let lo = ts.iter().cloned().fold(f64::INFINITY, f64::min);
     let hi = ts.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
-    let Some(i) = (0..ks.len() - 1).find(|&i| ts[i] <= target && target <= ts[i + 1]) else {
-        return Err((ts[0].min(lo), hi));
+    let Some(i) = (0..ts.len() - 1)
+        .find(|&i| ts[i].min(ts[i + 1]) <= target && target <= ts[i].max(ts[i + 1]))
+    else {
+        return Err((lo, hi));
     };
-    let (mut a, mut b) = (ks[i], ks[i + 1]);
+    // Illinois (modified regula falsi) on f(k) = T(k) − target within the bracket.
+    let (mut a, mut b) = (KNOB_GRID[i], KNOB_GRID[i + 1]);
+    let (mut fa, mut fb) = (ts[i] - target, ts[i + 1] - target);
+    let mut side = 0;
     for _ in 0..60 {
-        let m = 0.5 * (a + b);
-        let tm = tortuosity_at(nat, m, spacing);
-        if (tm - target).abs() < 1e-6 || b - a < 1e-9 {
-            return Ok(m);
+        if fa.abs() < SOLVE_TOLERANCE {
+            return Ok(a);
         }
-        if tm < target {
-            a = m;
-        } else {
+        if fb.abs() < SOLVE_TOLERANCE {
+            return Ok(b);
+        }
+        let m = (a * fb - b * fa) / (fb - fa);
+        let fm = tortuosity_at(nat, m, spacing) - target;
+        if (fm > 0.0) == (fb > 0.0) {
             b = m;
+            fb = fm;
+            if side == -1 {
+                fa *= 0.5;
+            }
+            side = -1;
+        } else {
+            a = m;
+            fa = fm;
+            if side == 1 {
+                fb *= 0.5;
+            }
+            side = 1;
         }
     }
-    Ok(0.5 * (a + b))
+    Ok(if fa.abs() < fb.abs() { a } else { b })
 }
 
 /// Build one ICA: solve the knob for the side's target tortuosity, resample, set radii and
@@ -316,16 +521,13 @@ pub(crate) fn build_ica(
     params: &GeneratorParams,
     spacing: f64,
 ) -> Result<BuiltIca> {
-    let nat = natural(&sd.ica, sd.siphon_shape);
+    let nat = natural(sd, params.ica_taper_mm_per_mm);
     let knob = match solve_knob(&nat, sd.target_tortuosity, spacing) {
         Ok(k) => k,
         Err((lo, hi)) if !sd.target_is_asked => {
             // A drawn (not asked) target outside this anatomy's range: take the nearest end.
-            if sd.target_tortuosity < lo {
-                KNOB_MIN
-            } else {
-                solve_knob(&nat, hi - 1e-9, spacing).unwrap_or(KNOB_MAX)
-            }
+            let t = sd.target_tortuosity.clamp(lo + 1e-9, hi - 1e-9);
+            solve_knob(&nat, t, spacing).unwrap_or(1.0)
         }
         Err((lo, hi)) => {
             return Err(AnatomyError::Param {
@@ -340,10 +542,26 @@ pub(crate) fn build_ica(
         }
     };
     let dense = shaped(&nat, knob);
-    let cum = cumulative(&dense);
-    let (points, h) = resample(&dense, spacing, 2);
+    let index: Vec<f64> = (0..dense.len()).map(|i| i as f64).collect();
+    let (points, at, h) = resample_with(&dense, &index, spacing);
     let n = points.len();
-    let idx = |j: usize| ((cum[j] / h).round() as usize).min(n - 2);
+    // Radii come from the natural course (they do not depend on the knob).
+    let mut radii: Vec<f64> = at
+        .iter()
+        .map(|x| {
+            let i = (x.floor() as usize).min(nat.radii.len() - 2);
+            let f = x - i as f64;
+            nat.radii[i] * (1.0 - f) + nat.radii[i + 1] * f
+        })
+        .collect();
+    radii[n - 1] = sd.mca_radius_mm;
+    radii[0] = sd.ica_radius_mm;
+    let mark = |m: usize| {
+        at.iter()
+            .position(|x| *x >= m as f64)
+            .unwrap_or(n - 2)
+            .clamp(1, n - 2)
+    };
     let segments = vec![
         SegmentMark {
             segment: IcaSegment::Cervical,
@@ -351,37 +569,18 @@ pub(crate) fn build_ica(
         },
         SegmentMark {
             segment: IcaSegment::Petrous,
-            start_point: idx(nat.marks[0]),
+            start_point: mark(nat.marks[0]),
         },
         SegmentMark {
             segment: IcaSegment::Cavernous,
-            start_point: idx(nat.marks[1]),
+            start_point: mark(nat.marks[1]),
         },
         SegmentMark {
             segment: IcaSegment::Supraclinoid,
-            start_point: idx(nat.marks[2]),
+            start_point: mark(nat.marks[2]),
         },
     ];
-    // Radii: r0 at the origin easing to r_cav at the cavernous start, then a linear taper
-    // to the MCA radius at the terminus (so the M1 continues without a step).
-    let len = h * (n - 1) as f64;
-    let s_cav = h * segments[2].start_point as f64;
-    let (r0, r_end) = (sd.ica_radius_mm, sd.mca_radius_mm);
-    let r_cav =
-        (r_end + params.ica_taper_mm_per_mm * (len - s_cav)).clamp(r0.min(r_end), r0.max(r_end));
-    let radii = (0..n)
-        .map(|i| {
-            let s = h * i as f64;
-            if i + 1 == n {
-                r_end
-            } else if s <= s_cav {
-                r0 + (r_cav - r0) * smoothstep(s / s_cav)
-            } else {
-                r_cav + (r_end - r_cav) * (s - s_cav) / (len - s_cav)
-            }
-        })
-        .collect();
-    let target_tortuosity = tortuosity(&points).unwrap_or(f64::NAN);
+    let reached = tortuosity(&points).unwrap_or(f64::NAN);
     Ok(BuiltIca {
         points,
         radii,
@@ -391,7 +590,7 @@ pub(crate) fn build_ica(
         target_tortuosity: if sd.target_is_asked {
             sd.target_tortuosity
         } else {
-            target_tortuosity
+            reached
         },
     })
 }
