@@ -4,7 +4,6 @@ use std::path::Path;
 
 use anyhow::{Context, Result};
 
-#[allow(dead_code)] // used by the subcommands as they land
 /// A built-in case name (e.g. `vasc01`) or a path to a case JSON file.
 pub fn load_case(name_or_path: &str) -> Result<anatomy::Case> {
     if Path::new(name_or_path).exists() {

@@ -16,14 +16,18 @@
 //! population frequencies: a hypoplastic A1 (16 % of cases, one side) and a fetal PCA
 //! (15 % per side, a large PComm continuing into a PCA).
 //!
-//! **Tortuosity.** The ICA is built as a smooth spline through anatomical landmarks (the
-//! "natural" course) and then reshaped by one knob `k`: for `k ≤ 1` every landmark's offset
-//! from the origin–terminus chord is scaled by `k` (flatter siphon and petrous curves; the
-//! last ≈15 mm keep their shape so the terminus geometry is stable), for `k > 1` a helical
-//! cervical coil of amplitude `(k − 1) × 6 mm` is added (the coiled cervical ICA of older
-//! patients). The chord never changes, the length is convex in `k`, and a bracketing scan
-//! plus bisection finds the `k` that gives the asked tortuosity to 1e-5. Requests outside
-//! `[1.02, 2.5]`, or outside what the drawn anatomy can reach, are errors.
+//! **Tortuosity.** The ICA is first drawn as a smooth spline through anatomical landmarks
+//! (the "natural" course), whose bends are widened where needed to at least 1.6 lumen
+//! radii. One shape knob `k` then reshapes it: every turn of the centerline is scaled by
+//! a curvature gain (`k` for `k ≤ 1`, rising to 1.25 at `k = 2`) and the course is
+//! re-integrated from the terminus backward in its parallel-transport frame, so arc length
+//! is kept, curvature is scaled exactly (a flatter ICA never gets a tighter bend), the
+//! terminus and its last ≈15 mm never move, and the cervical segment is turned back to its
+//! natural orientation below the skull base. Above `k = 1` a helical cervical coil of
+//! amplitude `(k − 1) × 5 mm` is added (the coiled cervical ICA of older patients). A
+//! bracketing scan over `k ∈ [0.3, 5]` plus Illinois regula falsi finds the `k` that gives
+//! the asked tortuosity to 1e-6. Requests outside `[1.02, 2.5]`, or outside what the drawn
+//! anatomy can reach (typically ≈1.03 to 1.7–2.2), are errors naming the reachable range.
 //!
 //! **Junctions.** Every child branch starts exactly at its host point; continuing branches
 //! (M1 after the ICA, A2 after the A1, PCA after a fetal PComm) start with the host's end

@@ -1,0 +1,102 @@
+//! `endonav anatomy table | generate | augment` end to end.
+
+use std::process::Command;
+
+fn endonav(args: &[&str]) -> (bool, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_endonav"))
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        out.status.success(),
+        String::from_utf8(out.stdout).unwrap(),
+        String::from_utf8(out.stderr).unwrap(),
+    )
+}
+
+#[test]
+fn table_json_has_the_issue_keys_and_matches_table1() {
+    let (ok, out, err) = endonav(&["anatomy", "table", "--json"]);
+    assert!(ok, "{err}");
+    let rows: Vec<serde_json::Value> = serde_json::from_str(&out).unwrap();
+    assert_eq!(rows.len(), 12);
+    for (k, row) in rows.iter().enumerate() {
+        assert_eq!(row["case"], format!("vasc{:02}", k + 1));
+        for key in [
+            "rica_tortuosity",
+            "lica_tortuosity",
+            "rica_radius_mm",
+            "rmca_radius_mm",
+            "lica_radius_mm",
+            "lmca_radius_mm",
+        ] {
+            let got = row[key].as_f64().unwrap();
+            let want = row["paper"][key].as_f64().unwrap();
+            let tol = if key.ends_with("tortuosity") {
+                0.02
+            } else {
+                0.05 * want
+            };
+            assert!(
+                (got - want).abs() <= tol,
+                "{}: {key} {got} vs {want}",
+                row["case"]
+            );
+        }
+    }
+    let (ok, text, _) = endonav(&["anatomy", "table"]);
+    assert!(ok && text.contains("vasc12") && text.contains("largest deviation"));
+}
+
+#[test]
+fn generate_then_augment_round_trip() {
+    let dir = std::env::temp_dir().join(format!("endonav-cli-gen-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let case = dir.join("case.json");
+    let aug = dir.join("aug.json");
+    let (ok, out, err) = endonav(&[
+        "anatomy",
+        "generate",
+        "--seed",
+        "9",
+        "--out",
+        case.to_str().unwrap(),
+        "--rica-tortuosity",
+        "1.3",
+        "--lmca-radius-mm",
+        "1.2",
+        "--name",
+        "demo",
+    ]);
+    assert!(ok, "{err}");
+    assert!(out.contains("ICA tortuosity 1.3000"), "{out}");
+    let c = anatomy::Case::load(&case).unwrap();
+    assert_eq!(c.name, "demo");
+    let m = anatomy::morphometry(&c);
+    assert!((m.rica_tortuosity.unwrap() - 1.3).abs() < 1e-4);
+    assert!((m.lmca_radius_mm.unwrap() - 1.2).abs() < 1e-12);
+    let (ok, _, err) = endonav(&[
+        "anatomy",
+        "augment",
+        case.to_str().unwrap(),
+        "--seed",
+        "2",
+        "--out",
+        aug.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    anatomy::Case::load(&aug).unwrap();
+    // Unreachable requests fail with a message, not a panic.
+    let (ok, _, err) = endonav(&[
+        "anatomy",
+        "generate",
+        "--seed",
+        "9",
+        "--out",
+        case.to_str().unwrap(),
+        "--lica-tortuosity",
+        "3",
+    ]);
+    assert!(!ok && err.contains("unreachable"), "{err}");
+    std::fs::remove_dir_all(&dir).ok();
+}
