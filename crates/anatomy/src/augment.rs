@@ -114,6 +114,14 @@ pub fn scale(case: &Case, height: f64, width: f64) -> Result<Case> {
 /// The paper's augmentation: draw height and width factors independently and uniformly in
 /// [`min_scale`, `max_scale`] (0.7 and 1.3 in the paper) from `seed`, and [`scale`].
 /// The new case is named `<name>-aug<seed>` with provenance "augmented".
+///
+/// ```
+/// let case = anatomy::builtin_case("vasc01").unwrap();
+/// let aug = anatomy::augment(&case, 3, 0.7, 1.3).unwrap();
+/// let (height, width) = anatomy::augment_factors(3, 0.7, 1.3);
+/// assert!((0.7..=1.3).contains(&height) && (0.7..=1.3).contains(&width));
+/// assert_eq!(aug.name, "vasc01-aug3");
+/// ```
 pub fn augment(case: &Case, seed: u64, min_scale: f64, max_scale: f64) -> Result<Case> {
     if !(min_scale.is_finite()
         && max_scale.is_finite()

@@ -6,6 +6,21 @@
 //! 11–12 held out for testing. Each case has a fixed seed and explicit Circle-of-Willis and
 //! siphon choices (listed in [`BUILTIN_SPECS`]); everything else comes from the seed.
 //! Cases are generated once per process and cached.
+//!
+//! | case | split | seed | siphon R / L | variants |
+//! |---|---|---|---|---|
+//! | vasc01 | train | 1 | U / V | — |
+//! | vasc02 | train | 2 | C / U | fetal PCA right |
+//! | vasc03 | train | 3 | S / U | hypoplastic A1 left |
+//! | vasc04 | train | 4 | V / C | — |
+//! | vasc05 | train | 5 | U / V | fetal PCA left |
+//! | vasc06 | train | 6 | C / U | — |
+//! | vasc07 | train | 7 | V / S | — |
+//! | vasc08 | train | 8 | U / C | — |
+//! | vasc09 | train | 9 | V / U | fetal PCA right, hypoplastic A1 right |
+//! | vasc10 | train | 10 | C / V | — |
+//! | vasc11 | test | 11 | U / C | — |
+//! | vasc12 | test | 12 | V / U | fetal PCA left |
 
 use std::sync::OnceLock;
 

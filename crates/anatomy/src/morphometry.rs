@@ -148,6 +148,12 @@ fn bifurcation_angle_deg(tree: &VesselTree, side: Side) -> Option<f64> {
 }
 
 /// Compute the morphometry of a case from its geometry.
+///
+/// ```
+/// let m = anatomy::morphometry(&anatomy::builtin_case("vasc05").unwrap());
+/// assert!((m.rica_tortuosity.unwrap() - 1.10).abs() < 0.005); // Table 1: 1.10
+/// assert_eq!(m.lica_radius_mm, Some(2.49));
+/// ```
 pub fn morphometry(case: &Case) -> Morphometry {
     let tree = &case.tree;
     let ica = |side| tree.find_one(Artery::Ica, side).map(|i| &tree.branches[i]);

@@ -19,7 +19,7 @@ pub const MAX_TORTUOSITY: f64 = 2.5;
 /// Cervical coil amplitude per unit of knob above 1, mm.
 const COIL_MM_PER_KNOB: f64 = 5.0;
 /// How much deeper the petrous and siphon curves get as the knob goes from 1 to 2.
-const SIPHON_GAIN_ABOVE_ONE: f64 = 0.25;
+const SIPHON_GAIN_ABOVE_ONE: f64 = 0.15;
 /// The origin radius eases to the cavernous radius over this arc length at most, mm (the
 /// carotid bulb and the proximal cervical ICA).
 const BULB_MM: f64 = 60.0;
@@ -29,8 +29,12 @@ const TAPER_SPAN_MM: f64 = 33.0;
 /// Length over which the cervical ICA is turned back to its natural orientation below the
 /// skull base, mm (a gentle bend; see [`shaped`]).
 const REALIGN_MM: f64 = 25.0;
+/// Fraction of the skull base's horizontal drift (caused by the changed turns) that is
+/// undone; see [`shaped`]. 1 would keep the neck exactly in place but leave no room for
+/// straight ICAs (tortuosity below ≈1.15); 0 lets a straight ICA's neck drift ≈35 mm forward.
+const SKULL_BASE_RESTORE: f64 = 0.5;
 /// Bends of the natural course are widened to at least this many lumen radii (so that
-/// even at the largest curvature gain, 1.25, they stay above 1.25 radii).
+/// even at the largest curvature gain, 1.15, they stay above 1.35 radii).
 const NATURAL_MIN_BEND: f64 = 1.6;
 /// Iteration cap of the bend relaxation (it typically needs a few dozen).
 const RELAX_MAX_ITERATIONS: usize = 400;
@@ -177,6 +181,8 @@ struct Natural {
     points: Vec<DVec3>,
     /// Lumen radius at each dense point, mm.
     radii: Vec<f64>,
+    /// Arc length of each dense point, mm.
+    arc: Vec<f64>,
     /// Length of segment j (points j → j + 1), mm.
     steps: Vec<f64>,
     /// Turn from segment j to j + 1: angle (rad) and axis in the segments' parallel-transport
@@ -371,6 +377,7 @@ fn natural(sd: &SideDraws, taper: f64) -> Natural {
     Natural {
         points,
         radii,
+        arc: cum,
         steps,
         turns,
         end_frame: frame,
@@ -397,8 +404,11 @@ fn curvature_gain(k: f64) -> f64 {
 /// Every turn of the natural course is scaled by the curvature gain (blended back to 1 near
 /// the terminus) and the course is re-integrated from the terminus backward in its
 /// parallel-transport frame: arc length is kept, curvature is scaled exactly (so a flatter
-/// ICA never gets a tighter bend), and the terminus and its tangent never move. Above knob 1
-/// a cervical coil of amplitude (k − 1) × [`COIL_MM_PER_KNOB`] is added.
+/// ICA never gets a tighter bend), and the terminus and its tangent never move. Below the
+/// skull base the cervical segment keeps its natural shape and is turned back to its
+/// natural orientation; a smooth displacement then undoes [`SKULL_BASE_RESTORE`] of the
+/// skull base's horizontal drift. Above knob 1 a cervical coil of amplitude
+/// (k − 1) × [`COIL_MM_PER_KNOB`] is added.
 fn shaped(nat: &Natural, k: f64) -> Vec<DVec3> {
     let g = curvature_gain(k);
     let n = nat.points.len();
@@ -429,6 +439,21 @@ fn shaped(nat: &Natural, k: f64) -> Vec<DVec3> {
             frame = (fix * frame).normalize();
         }
         pts[j] = pts[j + 1] - (frame * DVec3::X) * nat.steps[j];
+    }
+    // The changed turns also moved the skull base; slide it back horizontally to its
+    // natural place (its height may change: that is where the length goes) with a smooth
+    // displacement that fades out toward the terminus (whose last part is fixed), so the
+    // neck stays lateral to and behind the terminus as in the natural course.
+    let shift =
+        (nat.points[sb] - pts[sb]) * DVec3::new(SKULL_BASE_RESTORE, SKULL_BASE_RESTORE, 0.0);
+    let (s_sb, s_keep) = (nat.arc[sb], nat.arc[n - 1] - END_KEEP_FROM_MM);
+    for (p, s) in pts.iter_mut().zip(&nat.arc) {
+        let f = if *s <= s_sb {
+            1.0
+        } else {
+            1.0 - smoothstep((s - s_sb) / (s_keep - s_sb).max(1.0))
+        };
+        *p += shift * f;
     }
     let amp = (k - 1.0).max(0.0) * COIL_MM_PER_KNOB;
     if amp > 0.0 {

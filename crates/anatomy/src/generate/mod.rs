@@ -19,11 +19,13 @@
 //! **Tortuosity.** The ICA is first drawn as a smooth spline through anatomical landmarks
 //! (the "natural" course), whose bends are widened where needed to at least 1.6 lumen
 //! radii. One shape knob `k` then reshapes it: every turn of the centerline is scaled by
-//! a curvature gain (`k` for `k ≤ 1`, rising to 1.25 at `k = 2`) and the course is
+//! a curvature gain (`k` for `k ≤ 1`, rising to 1.15 at `k = 2`) and the course is
 //! re-integrated from the terminus backward in its parallel-transport frame, so arc length
-//! is kept, curvature is scaled exactly (a flatter ICA never gets a tighter bend), the
-//! terminus and its last ≈15 mm never move, and the cervical segment is turned back to its
-//! natural orientation below the skull base. Above `k = 1` a helical cervical coil of
+//! is kept, curvature is scaled exactly (a flatter ICA never gets a tighter bend), and the
+//! terminus and its last ≈15 mm never move. The cervical segment is then turned back to its
+//! natural orientation below the skull base, and half of the skull base's horizontal drift
+//! is undone by a smooth displacement that fades out toward the terminus (undoing all of
+//! it would leave no room for the straightest Table 1 ICAs). Above `k = 1` a helical cervical coil of
 //! amplitude `(k − 1) × 5 mm` is added (the coiled cervical ICA of older patients). A
 //! bracketing scan over `k ∈ [0.3, 5]` plus Illinois regula falsi finds the `k` that gives
 //! the asked tortuosity to 1e-6. Requests outside `[1.02, 2.5]`, or outside what the drawn
@@ -31,7 +33,7 @@
 //!
 //! **Junctions.** Every child branch starts exactly at its host point; continuing branches
 //! (M1 after the ICA, A2 after the A1, PCA after a fetal PComm) start with the host's end
-//! tangent and radius; side branches leave at 70–110° with a radius at most 60 % of the
+//! tangent and radius; side branches leave at 65–100° with a radius at most 60 % of the
 //! host's, so the union of tubes is watertight with no step into a child.
 
 mod branches;
@@ -291,6 +293,18 @@ impl Generated {
 }
 
 /// Generate a case from `params` and `seed` (same inputs → same case, bit for bit).
+///
+/// ```
+/// use anatomy::{generate, morphometry, GeneratorParams};
+/// let mut params = GeneratorParams::default();
+/// params.right.ica_tortuosity = Some(1.3);
+/// params.right.mca_radius_mm = Some(1.2);
+/// let case = generate(&params, 7).unwrap();
+/// let m = morphometry(&case);
+/// assert!((m.rica_tortuosity.unwrap() - 1.3).abs() < 1e-4);
+/// assert_eq!(m.rmca_radius_mm, Some(1.2));
+/// assert_eq!(case, generate(&params, 7).unwrap());
+/// ```
 pub fn generate(params: &GeneratorParams, seed: u64) -> Result<Case> {
     generate_detailed(params, seed).map(|g| g.case)
 }
