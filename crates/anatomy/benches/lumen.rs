@@ -1,4 +1,5 @@
-//! Lumen queries per second (the simulator's hot path) and distance-field lookups.
+//! Lumen queries per second (the simulator's hot path) and distance-field lookups, on the
+//! built-in case `vasc01`.
 //!
 //! Run: `cargo bench -p endonav-anatomy --bench lumen`. Each benchmark answers a fixed batch
 //! of points (throughput = queries), on one thread.
@@ -9,31 +10,34 @@ mod lumen_fixtures;
 use std::hint::black_box;
 
 use anatomy::{
-    CenterlineLocation, DistanceField, Lumen, MeshLumen, MeshLumenParams, PathGraph, TubeLumen,
+    builtin_case, lumen_surface, Artery, CenterlineLocation, DistanceField, Lumen, MeshLumen,
+    PathGraph, Side, TubeLumen,
 };
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use glam::DVec3;
-use lumen_fixtures::{near_wall_points, realistic_tree, tube_mesh};
+use lumen_fixtures::near_wall_points;
 
 /// Points per batch.
 const N: usize = 100_000;
 
 fn bench_tube(c: &mut Criterion) {
-    let tree = realistic_tree();
-    let lumen = TubeLumen::new(&tree).unwrap();
+    let case = builtin_case("vasc01").unwrap();
+    let tree = &case.tree;
+    let lumen = TubeLumen::new(tree).unwrap();
     let stats = lumen.grid_stats();
     eprintln!(
-        "tube: {} primitives, {} cells of {} mm, {:.1} candidates/cell, {} kB",
+        "vasc01 tubes: {} primitives, {} cells of {} mm, {:.1} candidates/cell, {} kB",
         lumen.primitive_count(),
         stats.stored_cells,
         stats.cell_mm,
         stats.mean_candidates,
         stats.bytes / 1024
     );
-    // Rod nodes are inside or just outside the wall: ±1 mm of it, random order (worst case
-    // for caches), and a coherent walk along the ICA (what a rod looks like).
-    let random = near_wall_points(&tree, N, 1.0, 1);
-    let ica = &tree.branches[0];
+    // Rod nodes are inside or just outside the wall: ±1 mm of it, in random order over the
+    // whole tree (worst case for caches), and a coherent walk up the right ICA at 0.9 of the
+    // radius from the centerline (what a rod's nodes look like).
+    let random = near_wall_points(tree, N, 1.0, 1);
+    let ica = &tree.branches[tree.find_one(Artery::Ica, Side::Right).unwrap()];
     let len = ica.length_mm();
     let walk: Vec<DVec3> = (0..N)
         .map(|k| {
@@ -75,9 +79,9 @@ fn bench_tube(c: &mut Criterion) {
         })
     });
 
-    let graph = PathGraph::new(&tree).unwrap();
-    let m1 = &tree.branches[1];
-    let target = CenterlineLocation::on_branch(&tree, 1, 0.8 * m1.length_mm()).unwrap();
+    let graph = PathGraph::new(tree).unwrap();
+    let target = case.targets[0];
+    let target = CenterlineLocation::on_branch(tree, target.branch, target.arc_mm).unwrap();
     let field = DistanceField::to_target(&graph, &target).unwrap();
     let locations: Vec<CenterlineLocation> = random
         .iter()
@@ -96,31 +100,19 @@ fn bench_tube(c: &mut Criterion) {
 }
 
 fn bench_mesh(c: &mut Criterion) {
-    // An imported-like wall: the realistic ICA as a closed tube mesh, 24 vertices per ring.
-    let tree = realistic_tree();
-    let mesh = tube_mesh(&tree.branches[0], 24, false);
-    let lumen = MeshLumen::with_params(
-        &mesh,
-        MeshLumenParams {
-            band_mm: 3.0,
-            ..MeshLumenParams::default()
-        },
-    )
-    .unwrap();
-    let stats = lumen.grid_stats();
+    // An imported-like wall: the whole vasc01 lumen as a closed mesh (marching tetrahedra on
+    // 0.4 mm voxels, as `endonav anatomy export` makes), ~360 000 triangles.
+    let case = builtin_case("vasc01").unwrap();
+    let tree = &case.tree;
+    let tube = TubeLumen::new(tree).unwrap();
+    let mesh = lumen_surface(&tube, tree.bounds_mm(), 0.4).unwrap();
+    let lumen = MeshLumen::new(&mesh).unwrap();
     eprintln!(
-        "mesh: {} triangles, {} cells of {} mm, {:.1} candidates/cell, {} kB",
+        "vasc01 wall mesh: {} triangles, {} hierarchy nodes",
         lumen.triangle_count(),
-        stats.stored_cells,
-        stats.cell_mm,
-        stats.mean_candidates,
-        stats.bytes / 1024
+        lumen.node_count()
     );
-    let only_ica = anatomy::VesselTree {
-        branches: vec![tree.branches[0].clone()],
-        joints: vec![],
-    };
-    let points = near_wall_points(&only_ica, N / 10, 1.0, 2);
+    let points = near_wall_points(tree, N / 10, 1.0, 2);
     let mut g = c.benchmark_group("lumen");
     g.throughput(Throughput::Elements(points.len() as u64));
     g.bench_function("mesh_wall_near_wall_random", |b| {

@@ -49,7 +49,7 @@ pub use io::{
 };
 pub use lumen::{
     brute_force_wall, CaseLumen, CenterlineIndex, CenterlineLocation, GridStats, Lumen, MeshLumen,
-    MeshLumenParams, TubeLumen, TubeLumenParams, WallSample,
+    TubeLumen, TubeLumenParams, WallSample,
 };
 pub use mesh::TriMesh;
 pub use morphometry::{morphometry, tortuosity, Morphometry, ANGLE_CHORD_MM};

@@ -3,7 +3,7 @@
 mod lumen_fixtures;
 
 use anatomy::{
-    Case, CaseLumen, Lumen, MeshLumen, MeshLumenParams, Provenance, TriMesh, TubeLumen, VesselTree,
+    Case, CaseLumen, Lumen, MeshLumen, Provenance, TriMesh, TubeLumen, VesselTree,
     CASE_FORMAT_VERSION,
 };
 use glam::DVec3;
@@ -67,7 +67,7 @@ fn icosphere_is_a_sphere_within_its_faceting() {
 }
 
 #[test]
-fn grid_matches_brute_force_on_a_vessel_mesh() {
+fn hierarchy_matches_brute_force_on_a_vessel_mesh() {
     let tree = realistic_tree();
     let ica = &tree.branches[0];
     let mesh = tube_mesh(ica, 16, false);
@@ -75,29 +75,24 @@ fn grid_matches_brute_force_on_a_vessel_mesh() {
         branches: vec![ica.clone()],
         joints: vec![],
     };
-    for params in [
-        MeshLumenParams::default(),
-        MeshLumenParams {
-            cell_mm: 1.7,
-            band_mm: 1.5,
-        },
-    ] {
-        let lumen = MeshLumen::with_params(&mesh, params).unwrap();
-        let mut pts = near_wall_points(&only_ica, 1000, 1.0, 3);
-        // Around the closed ends (caps, rims) too.
-        let mut rng = ChaCha8Rng::seed_from_u64(4);
-        for end in [ica.points_mm[0], *ica.points_mm.last().unwrap()] {
-            pts.extend((0..200).map(|_| end + random_unit(&mut rng) * rng.random_range(0.0..4.0)));
-        }
-        for p in &pts {
-            let fast = lumen.wall(*p);
-            let slow = lumen.wall_brute_force(*p);
-            assert!(
-                (fast.signed_distance_mm - slow.signed_distance_mm).abs() <= 0.01,
-                "{params:?}: {fast:?} vs {slow:?} at {p}"
-            );
-            assert!(fast.normal.angle_between(slow.normal) < 1e-6);
-        }
+    let lumen = MeshLumen::new(&mesh).unwrap();
+    let mut pts = near_wall_points(&only_ica, 1500, 1.0, 3);
+    // Around the closed ends (caps, rims), and far away, too.
+    let mut rng = ChaCha8Rng::seed_from_u64(4);
+    for end in [ica.points_mm[0], *ica.points_mm.last().unwrap()] {
+        pts.extend((0..200).map(|_| end + random_unit(&mut rng) * rng.random_range(0.0..4.0)));
+    }
+    pts.extend((0..100).map(|_| random_unit(&mut rng) * rng.random_range(50.0..500.0)));
+    for p in &pts {
+        let fast = lumen.wall(*p);
+        let slow = lumen.wall_brute_force(*p);
+        // Same definition, same tie rule: equal in fact.
+        assert!(
+            (fast.signed_distance_mm - slow.signed_distance_mm).abs() <= 0.01,
+            "{fast:?} vs {slow:?} at {p}"
+        );
+        assert!(fast.normal.angle_between(slow.normal) < 1e-6);
+        assert_eq!(fast, slow);
     }
 }
 
@@ -203,14 +198,6 @@ fn bad_meshes_are_errors() {
     };
     assert!(MeshLumen::new(&out_of_range).is_err());
     let ok = icosphere(DVec3::ZERO, 1.0, 1);
-    assert!(MeshLumen::with_params(
-        &ok,
-        MeshLumenParams {
-            cell_mm: -1.0,
-            band_mm: 1.0
-        }
-    )
-    .is_err());
     let lumen = MeshLumen::new(&ok).unwrap();
     assert!(lumen.wall(DVec3::NAN).signed_distance_mm.is_nan());
     // Far away: the exact scan, positive.
@@ -261,7 +248,7 @@ fn case_lumen_picks_the_mesh_when_there_is_one() {
 }
 
 #[test]
-fn bifurcation_mesh_grid_matches_brute_force_and_the_tubes() {
+fn bifurcation_mesh_matches_brute_force_and_the_tubes() {
     // A wall mesh of the Y split, extracted from the tube lumen by the exporter's marching
     // tetrahedra (vertices within ~voxel²/radius of the wall), capped at a 16 mm box.
     let tree = realistic_tree();
@@ -287,6 +274,7 @@ fn bifurcation_mesh_grid_matches_brute_force_and_the_tubes() {
         let slow = lumen.wall_brute_force(*p);
         assert!((fast.signed_distance_mm - slow.signed_distance_mm).abs() <= 0.01);
         assert!(fast.normal.angle_between(slow.normal) < 1e-6);
+        assert_eq!(fast, slow);
         let t = tube.wall(*p);
         let (m, t) = (fast.signed_distance_mm, t.signed_distance_mm);
         if t >= 0.0 {

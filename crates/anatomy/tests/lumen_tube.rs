@@ -394,3 +394,33 @@ fn same_tree_same_answers() {
     }
     assert_eq!(a.grid_stats(), b.grid_stats());
 }
+
+#[test]
+fn builtin_case_matches_brute_force() {
+    let case = anatomy::builtin_case("vasc01").unwrap();
+    let tree = &case.tree;
+    let lumen = TubeLumen::new(tree).unwrap();
+    let index = lumen.centerline_index();
+    for p in near_wall_points(tree, 1500, 1.0, 21) {
+        let fast = lumen.wall(p);
+        let slow = brute_force_wall(tree, p).unwrap();
+        assert!((fast.signed_distance_mm - slow.signed_distance_mm).abs() <= 0.01);
+        assert_eq!(fast, slow, "at {p}");
+        assert_eq!(lumen.nearest_centerline(p), index.nearest_brute_force(p));
+    }
+    // The insertion points and targets lie on centerlines, well inside the lumen.
+    for ins in &case.insertions {
+        let w = lumen.wall(ins.point_mm);
+        assert!(
+            w.signed_distance_mm < -0.3,
+            "insertion {:?}: {w:?}",
+            ins.side
+        );
+        let c = lumen.nearest_centerline(ins.point_mm);
+        assert!(c.distance_mm < 1e-6 && c.branch == ins.branch);
+        assert!((c.arc_mm - ins.arc_mm).abs() < 1e-6);
+    }
+    for t in &case.targets {
+        assert!(lumen.wall(t.point_mm).signed_distance_mm < -0.2);
+    }
+}

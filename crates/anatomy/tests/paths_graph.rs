@@ -293,3 +293,30 @@ fn deterministic() {
         tree.branches.iter().map(|b| b.len()).sum::<usize>()
     );
 }
+
+#[test]
+fn builtin_case_insertion_to_targets() {
+    let case = anatomy::builtin_case("vasc01").unwrap();
+    let tree = &case.tree;
+    let g = PathGraph::new(tree).unwrap();
+    for side in case.navigable_sides() {
+        let ins = case.insertion(side).unwrap();
+        let from = loc(tree, ins.branch, ins.arc_mm);
+        let mut last = 0.0;
+        for t in case.targets_on(side) {
+            let to = loc(tree, t.branch, t.arc_mm);
+            let path = g.shortest_path(&from, &to).unwrap();
+            // At least the straight line; and the targets lie in order along the M1, so
+            // their path lengths from the insertion grow.
+            assert!(path.length_mm >= from.point_mm.distance(to.point_mm) - 1e-9);
+            assert!(path.length_mm > last);
+            last = path.length_mm;
+            let field = DistanceField::to_target(&g, &to).unwrap();
+            assert!((field.distance_mm(&from) - path.length_mm).abs() < 1e-9);
+            // The path runs up the ICA of that side: it passes its last point (the terminus).
+            let ica = &tree.branches[ins.branch];
+            let terminus = *ica.points_mm.last().unwrap();
+            assert!(path.points_mm.iter().any(|p| p.distance(terminus) < 1e-9));
+        }
+    }
+}

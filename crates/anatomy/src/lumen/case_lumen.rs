@@ -6,14 +6,14 @@
 use glam::DVec3;
 
 use super::centerline::{CenterlineIndex, CenterlineLocation};
-use super::mesh_sdf::{MeshLumen, MeshLumenParams};
+use super::mesh_sdf::MeshLumen;
 use super::tube::TubeLumen;
 use super::{Lumen, WallSample};
 use crate::case::Case;
 use crate::error::Result;
 
-/// Margin beyond the largest radius that the mesh index keeps fast, mm.
-const MESH_BAND_MARGIN_MM: f64 = 2.0;
+/// Margin beyond the largest radius that the centerline index keeps fast, mm.
+const CENTERLINE_MARGIN_MM: f64 = 2.0;
 
 /// Which wall model a [`CaseLumen`] uses.
 #[derive(Clone, Debug)]
@@ -29,8 +29,8 @@ pub struct CaseLumen {
 }
 
 impl CaseLumen {
-    /// Index `case`: a [`MeshLumen`] over `case.wall_mesh` when present (fast within the
-    /// tree's largest radius + 2 mm of the surface), else a [`TubeLumen`] over `case.tree`.
+    /// Index `case`: a [`MeshLumen`] over `case.wall_mesh` when present, else a
+    /// [`TubeLumen`] over `case.tree`.
     pub fn new(case: &Case) -> Result<CaseLumen> {
         let wall = match &case.wall_mesh {
             Some(mesh) => {
@@ -40,13 +40,9 @@ impl CaseLumen {
                     .iter()
                     .flat_map(|b| b.radii_mm.iter().copied())
                     .fold(0.0, f64::max);
-                let params = MeshLumenParams {
-                    band_mm: r_max + MESH_BAND_MARGIN_MM,
-                    ..MeshLumenParams::default()
-                };
                 Wall::Mesh(
-                    MeshLumen::with_params(mesh, params)?,
-                    CenterlineIndex::with_cell(&case.tree, 1.0, r_max + MESH_BAND_MARGIN_MM)?,
+                    MeshLumen::new(mesh)?,
+                    CenterlineIndex::with_cell(&case.tree, 1.0, r_max + CENTERLINE_MARGIN_MM)?,
                 )
             }
             None => Wall::Tube(TubeLumen::new(&case.tree)?),

@@ -135,7 +135,6 @@ impl CenterlineIndex {
                     .try_normalize()
                     .unwrap_or(DVec3::ZERO)
             },
-            |_, _| f64::NEG_INFINITY,
         )?;
         Ok(CenterlineIndex { segments, grid })
     }

@@ -33,8 +33,8 @@
 //! centre: with `m` the minimum at a region centre and every cell centre within `R` of it, a
 //! primitive can only be within `2h` of the minimum at some cell centre if its value at the
 //! region centre is ≤ `m + 2R + 2h`, and no cell of the region can be stored if `m − R > τ`
-//! (both by the Lipschitz bound). A cheap per-primitive lower bound, where the caller has
-//! one, skips exact evaluations that cannot pass these tests.
+//! (both by the Lipschitz bound). Each region's list is kept sorted by value at its centre,
+//! so the next level's scan can stop at the first entry too far away to matter.
 //!
 //! **Layout.** Cells are grouped into 4×4×4 blocks. A dense table over the blocks holds, for
 //! occupied blocks only, an offset into `cell_start` (64 entries per occupied block); cell
@@ -140,15 +140,13 @@ pub(crate) struct GridSpec<'a> {
 }
 
 impl SparseGrid {
-    /// Build the grid; `eval(i, p)` is primitive `i`'s distance function at `p`,
+    /// Build the grid; `eval(i, p)` is primitive `i`'s distance function at `p`, and
     /// `grad(i, p)` a subgradient there (a vector of length ≤ 1: the outward normal, or zero
-    /// on a kink), and `lower(i, p)` a cheap lower bound of `eval(i, p)` used to skip
-    /// evaluations (`f64::NEG_INFINITY` when there is none).
+    /// on a kink).
     pub(crate) fn build(
         spec: &GridSpec,
         eval: impl Fn(usize, DVec3) -> f64,
         grad: impl Fn(usize, DVec3) -> DVec3,
-        lower: impl Fn(usize, DVec3) -> f64,
     ) -> Result<SparseGrid> {
         if spec.bounds.is_empty() {
             return Err(AnatomyError::Invalid(
@@ -290,9 +288,9 @@ impl SparseGrid {
         // Scan `from`, a list of (value at the parent region's centre, primitive) sorted
         // ascending, at `c`, which is `dist` from that centre. By the Lipschitz bound an entry
         // whose parent value exceeds the running minimum + `dist` + `band` is more than `band`
-        // above the minimum here, and so is every later entry: the scan stops. Entries whose
-        // cheap lower bound already shows that are skipped. Leaves the visited (value here,
-        // primitive) pairs within `band` of the minimum in `out`, ascending; returns the minimum.
+        // above the minimum here, and so is every later entry: the scan stops. Leaves the
+        // visited (value here, primitive) pairs within `band` of the minimum in `out`
+        // (ascending, or only the first few sorted); returns the minimum.
         let scan = |from: &[(f64, u32)],
                     c: DVec3,
                     dist: f64,
@@ -305,9 +303,6 @@ impl SparseGrid {
             for &(parent, i) in from {
                 if parent - dist > min + band + slack {
                     break;
-                }
-                if lower(i as usize, c) > min + band + slack {
-                    continue;
                 }
                 let v = eval(i as usize, c);
                 min = min.min(v);
@@ -583,7 +578,6 @@ mod tests {
             },
             f,
             g,
-            |_, _| f64::NEG_INFINITY,
         )
         .unwrap();
         let mut covered = 0;
@@ -625,8 +619,7 @@ mod tests {
                 bounds: &[]
             },
             |_, _| 0.0,
-            |_, _| DVec3::ZERO,
-            |_, _| f64::NEG_INFINITY
+            |_, _| DVec3::ZERO
         )
         .is_err());
         let b = [(DVec3::ZERO, DVec3::ONE)];
@@ -638,8 +631,7 @@ mod tests {
                     bounds: &b
                 },
                 |_, _| 0.0,
-                |_, _| DVec3::ZERO,
-                |_, _| f64::NEG_INFINITY
+                |_, _| DVec3::ZERO
             )
             .is_err());
         }
@@ -651,7 +643,6 @@ mod tests {
             },
             |_, p| p.distance(DVec3::splat(0.5)) - 0.5,
             |_, p| (p - DVec3::splat(0.5)).normalize_or_zero(),
-            |_, _| f64::NEG_INFINITY,
         )
         .unwrap();
         assert!(grid.candidates(DVec3::NAN).is_none());

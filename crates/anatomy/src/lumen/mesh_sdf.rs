@@ -1,9 +1,11 @@
 //! Signed distance to an imported wall mesh.
 //!
 //! Why: cases imported from segmentations carry the real lumen surface, which the tube model
-//! only approximates. The distance is exact (closest point over candidate triangles from a
-//! sparse grid; see the grid module for why the candidate lists are conservative); the sign
-//! comes from angle-weighted pseudo-normals (Bærentzen & Aanæs, "Signed distance computation
+//! only approximates. The distance is exact: the closest point over the triangles, found
+//! through a bounding-box hierarchy with pruning (the grid of candidate lists that the tubes
+//! use does not scale to segmentation meshes: on the 228 000-triangle wall of `vasc01` its
+//! lists averaged 2 000 triangles per 1 mm cell, 376 MB, 15 s to build). The sign comes from
+//! angle-weighted pseudo-normals (Bærentzen & Aanæs, "Signed distance computation
 //! using the angle weighted pseudonormal", IEEE TVCG 2005): the sign of `(p − q) · n` where
 //! `q` is the closest surface point and `n` the pseudo-normal of the feature (face, edge or
 //! vertex) that holds `q`. For a closed, consistently oriented mesh this is provably the
@@ -23,30 +25,10 @@ use std::collections::HashMap;
 
 use glam::DVec3;
 
-use super::grid::{Candidate, GridSpec, GridStats, SparseGrid};
+use super::bvh::{Bvh, Node32, Packed, STACK};
 use super::{Lumen, WallSample};
 use crate::error::{AnatomyError, Result};
 use crate::mesh::TriMesh;
-
-/// Tuning of a [`MeshLumen`] index.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct MeshLumenParams {
-    /// Grid cell edge, mm. Default 1.0.
-    pub cell_mm: f64,
-    /// Fast-path band, mm: every point within `band_mm` of the surface (inside or outside)
-    /// is answered from the grid, others by scanning all triangles. Choose at least the
-    /// largest lumen radius so that the whole lumen is fast. Default 3.0.
-    pub band_mm: f64,
-}
-
-impl Default for MeshLumenParams {
-    fn default() -> Self {
-        MeshLumenParams {
-            cell_mm: 1.0,
-            band_mm: 3.0,
-        }
-    }
-}
 
 /// Which part of a triangle holds the closest point.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -135,63 +117,15 @@ pub struct MeshLumen {
     edge_normals: Vec<DVec3>,
     /// Vertex pseudo-normals (angle-weighted), unit.
     vertex_normals: Vec<DVec3>,
-    /// Per kept triangle: cheap lower bounds for skipping it in a query.
-    bounds: Vec<TriBound>,
-    grid: SparseGrid,
-}
-
-/// Two lower bounds on a triangle's distance, cheaper than the closest point: to its plane,
-/// and to its bounding sphere (centroid, radius).
-#[derive(Clone, Copy, Debug)]
-#[repr(C, align(64))]
-struct TriBound {
-    normal: DVec3,
-    /// `normal · a`, mm.
-    offset: f64,
-    centroid: DVec3,
-    /// Distance from the centroid to the farthest vertex, mm.
-    radius: f64,
-}
-
-impl TriBound {
-    fn new(t: &Tri, normal: DVec3) -> TriBound {
-        let centroid = t.a + (t.ab + t.ac) / 3.0;
-        let radius = [t.a, t.a + t.ab, t.a + t.ac]
-            .iter()
-            .map(|v| v.distance(centroid))
-            .fold(0.0, f64::max);
-        TriBound {
-            normal,
-            offset: normal.dot(t.a),
-            centroid,
-            // A hair more for rounding: the bound must never exceed the true distance.
-            radius: radius * (1.0 + 1e-12) + 1e-12,
-        }
-    }
-
-    /// A lower bound of the distance from `p` to the triangle, mm (slightly loose).
-    fn lower(&self, p: DVec3) -> f64 {
-        let plane = (self.normal.dot(p) - self.offset).abs();
-        let sphere = p.distance(self.centroid) - self.radius;
-        plane.max(sphere) * (1.0 - 1e-12) - 1e-12
-    }
+    /// Hierarchy over the kept triangles, which are stored in its leaf order.
+    bvh: Packed,
 }
 
 impl MeshLumen {
-    /// Index `mesh` with default parameters.
+    /// Index `mesh` (validated first: errors on an empty mesh, non-finite vertices, bad
+    /// indices, or when every triangle is degenerate).
     pub fn new(mesh: &TriMesh) -> Result<MeshLumen> {
-        MeshLumen::with_params(mesh, MeshLumenParams::default())
-    }
-
-    /// Index `mesh` with the given cell size and band.
-    pub fn with_params(mesh: &TriMesh, params: MeshLumenParams) -> Result<MeshLumen> {
         mesh.validate()?;
-        if !(params.band_mm.is_finite() && params.band_mm >= 0.0) {
-            return Err(AnatomyError::Param {
-                name: "band_mm",
-                message: format!("must be ≥ 0 mm, is {}", params.band_mm),
-            });
-        }
         let v = &mesh.vertices_mm;
         // Weld vertices at identical positions (unindexed STL repeats them), so that edges
         // and vertices shared by several faces get one pseudo-normal.
@@ -269,37 +203,24 @@ impl MeshLumen {
         let edge_normals = edge_sum.iter().map(|n| n.normalize_or_zero()).collect();
         let vertex_normals = vertex_sum.iter().map(|n| n.normalize_or_zero()).collect();
 
-        let bounds: Vec<TriBound> = tris
-            .iter()
-            .zip(&face_normals)
-            .map(|(t, n)| TriBound::new(t, *n))
-            .collect();
+        // Store the triangles in the hierarchy's leaf order (deterministic), so that a leaf's
+        // triangles are adjacent in memory; "triangle index" below means this order.
         let boxes: Vec<_> = tris.iter().map(Tri::bounds).collect();
-        let h = 0.5 * 3f64.sqrt() * params.cell_mm;
-        let grid = SparseGrid::build(
-            &GridSpec {
-                cell_mm: params.cell_mm,
-                cover_mm: params.band_mm + h,
-                bounds: &boxes,
-            },
-            |i, c| tris[i].distance_squared(c).sqrt(),
-            // Subgradient: away from the closest point (zero on the triangle).
-            |i, c| {
-                (c - tris[i].closest(c).0)
-                    .try_normalize()
-                    .unwrap_or(DVec3::ZERO)
-            },
-            |i, c| bounds[i].lower(c),
-        )?;
+        let bvh = Bvh::build(&boxes);
+        let order = &bvh.order;
+        let permute = |k: &u32| *k as usize;
+        let tris: Vec<Tri> = order.iter().map(|k| tris[permute(k)]).collect();
+        let tri_vertices = order.iter().map(|k| tri_vertices[permute(k)]).collect();
+        let tri_edges = order.iter().map(|k| tri_edges[permute(k)]).collect();
+        let face_normals: Vec<DVec3> = order.iter().map(|k| face_normals[permute(k)]).collect();
         Ok(MeshLumen {
-            bounds,
             tris,
             tri_vertices,
             tri_edges,
             face_normals,
             edge_normals,
             vertex_normals,
-            grid,
+            bvh: Packed::new(&bvh),
         })
     }
 
@@ -308,9 +229,55 @@ impl MeshLumen {
         self.tris.len()
     }
 
-    /// Size of the index.
-    pub fn grid_stats(&self) -> GridStats {
-        self.grid.stats()
+    /// Number of nodes of the hierarchy.
+    pub fn node_count(&self) -> usize {
+        1 + 2 * self.bvh.pairs.len()
+    }
+
+    /// The nearest triangle (lowest index among exact ties) by a depth-first walk of the
+    /// hierarchy, nearer child first, pruning boxes farther than the best so far (strictly:
+    /// a box at the best distance may still hold a tie). Same answer as the full scan.
+    #[inline]
+    fn nearest(&self, p: DVec3) -> Option<usize> {
+        let mut best = f64::INFINITY;
+        let mut win = u32::MAX;
+        let mut stack = [(0.0f64, &self.bvh.root); STACK];
+        stack[0] = (self.bvh.root.distance_squared(p), &self.bvh.root);
+        let mut top = 1;
+        while top > 0 {
+            top -= 1;
+            let (d2, node) = stack[top];
+            if d2 > best {
+                continue;
+            }
+            if node.count > 0 {
+                for i in node.first..node.first + node.count {
+                    let d = self.tris[i as usize].distance_squared(p);
+                    if d < best || (d == best && i < win) {
+                        best = d;
+                        win = i;
+                    }
+                }
+            } else {
+                let [l, r] = &self.bvh.pairs[node.first as usize].0;
+                let (dl, dr) = (l.distance_squared(p), r.distance_squared(p));
+                // Push the farther first so that the nearer is walked first.
+                let (near, far): ((f64, &Node32), (f64, &Node32)) = if dl <= dr {
+                    ((dl, l), (dr, r))
+                } else {
+                    ((dr, r), (dl, l))
+                };
+                if far.0 <= best && top < STACK {
+                    stack[top] = far;
+                    top += 1;
+                }
+                if near.0 <= best && top < STACK {
+                    stack[top] = near;
+                    top += 1;
+                }
+            }
+        }
+        (win != u32::MAX).then_some(win as usize)
     }
 
     /// Slow reference for [`Lumen::wall`]: scans every triangle. Same definition, same answer.
@@ -368,55 +335,13 @@ fn argmin_all(tris: &[Tri], p: DVec3) -> Option<usize> {
     win
 }
 
-/// The same over a cell's candidates (sorted by lower bound, so it can stop early). Before
-/// the exact closest point, each triangle is skipped when its plane or its bounding sphere
-/// is already farther than the best distance (strictly: a tie must still be looked at).
-#[inline(always)]
-fn argmin_cell(
-    tris: &[Tri],
-    bounds: &[TriBound],
-    (list, offset): (&[Candidate], DVec3),
-    p: DVec3,
-) -> Option<usize> {
-    let mut best = f64::INFINITY;
-    let mut best_len = f64::INFINITY;
-    let mut win = u32::MAX;
-    for c in list {
-        let lower = c.lower_mm as f64;
-        if lower > 0.0 && lower * lower > best {
-            break;
-        }
-        let here = c.bound(offset);
-        if here > 0.0 && here * here > best * (1.0 + 1e-12) {
-            continue;
-        }
-        let b = &bounds[c.index as usize];
-        let plane = b.normal.dot(p) - b.offset;
-        if plane * plane > best * (1.0 + 1e-12) {
-            continue;
-        }
-        let reach = best_len + b.radius;
-        if p.distance_squared(b.centroid) > reach * reach * (1.0 + 1e-12) {
-            continue;
-        }
-        let d = tris[c.index as usize].distance_squared(p);
-        if d < best || (d == best && c.index < win) {
-            best = d;
-            best_len = d.sqrt();
-            win = c.index;
-        }
-    }
-    (win != u32::MAX).then_some(win as usize)
-}
-
 impl Lumen for MeshLumen {
     #[inline]
     fn wall(&self, p_mm: DVec3) -> WallSample {
-        let win = match self.grid.candidates(p_mm) {
-            Some(list) => argmin_cell(&self.tris, &self.bounds, list, p_mm),
-            None => argmin_all(&self.tris, p_mm),
-        };
-        self.finish(p_mm, win)
+        if !p_mm.is_finite() {
+            return self.finish(p_mm, None);
+        }
+        self.finish(p_mm, self.nearest(p_mm))
     }
 }
 

@@ -21,6 +21,7 @@ pub trait Lumen: Sync {
     fn wall(&self, p_mm: DVec3) -> WallSample;
 }
 
+mod bvh;
 mod case_lumen;
 mod centerline;
 mod grid;
@@ -30,5 +31,5 @@ mod tube;
 pub use case_lumen::CaseLumen;
 pub use centerline::{CenterlineIndex, CenterlineLocation};
 pub use grid::GridStats;
-pub use mesh_sdf::{MeshLumen, MeshLumenParams};
+pub use mesh_sdf::MeshLumen;
 pub use tube::{brute_force_wall, TubeLumen, TubeLumenParams};

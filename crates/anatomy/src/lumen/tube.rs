@@ -395,7 +395,6 @@ impl TubeLumen {
             },
             |i, c| cones[i].distance(c),
             |i, c| cones[i].sample(c).normal,
-            |_, _| f64::NEG_INFINITY,
         )?;
         let far = SparseGrid::build(
             &GridSpec {
@@ -405,7 +404,6 @@ impl TubeLumen {
             },
             |i, c| cones[i].distance(c),
             |i, c| cones[i].sample(c).normal,
-            |_, _| f64::NEG_INFINITY,
         )?;
         let r_max = tree
             .branches
