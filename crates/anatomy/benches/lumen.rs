@@ -37,16 +37,7 @@ fn bench_tube(c: &mut Criterion) {
     // whole tree (worst case for caches), and a coherent walk up the right ICA at 0.9 of the
     // radius from the centerline (what a rod's nodes look like).
     let random = near_wall_points(tree, N, 1.0, 1);
-    let ica = &tree.branches[tree.find_one(Artery::Ica, Side::Right).unwrap()];
-    let len = ica.length_mm();
-    let walk: Vec<DVec3> = (0..N)
-        .map(|k| {
-            let s = len * (k % 1000) as f64 / 1000.0;
-            let (p, r) = ica.sample(s);
-            let a = k as f64 * 0.37;
-            p + DVec3::new(a.cos(), a.sin(), 0.0) * (0.9 * r)
-        })
-        .collect();
+    let walk = ica_walk(tree, N);
     let mut g = c.benchmark_group("lumen");
     g.throughput(Throughput::Elements(N as u64));
     g.bench_function("tube_wall_near_wall_random", |b| {
@@ -113,6 +104,7 @@ fn bench_mesh(c: &mut Criterion) {
         lumen.node_count()
     );
     let points = near_wall_points(tree, N / 10, 1.0, 2);
+    let walk = ica_walk(tree, N / 10);
     let mut g = c.benchmark_group("lumen");
     g.throughput(Throughput::Elements(points.len() as u64));
     g.bench_function("mesh_wall_near_wall_random", |b| {
@@ -125,7 +117,32 @@ fn bench_mesh(c: &mut Criterion) {
             acc
         })
     });
+    g.bench_function("mesh_wall_rod_walk", |b| {
+        b.iter(|| {
+            let mut acc = 0.0;
+            for p in &walk {
+                let w = lumen.wall(black_box(*p));
+                acc += w.signed_distance_mm + w.normal.x;
+            }
+            acc
+        })
+    });
     g.finish();
+}
+
+/// `n` points walking up the right ICA, 1000 steps per pass, at 0.9 of the radius from the
+/// centerline and turning about it (what a rod's nodes look like).
+fn ica_walk(tree: &anatomy::VesselTree, n: usize) -> Vec<DVec3> {
+    let ica = &tree.branches[tree.find_one(Artery::Ica, Side::Right).unwrap()];
+    let len = ica.length_mm();
+    (0..n)
+        .map(|k| {
+            let s = len * (k % 1000) as f64 / 1000.0;
+            let (p, r) = ica.sample(s);
+            let a = k as f64 * 0.37;
+            p + DVec3::new(a.cos(), a.sin(), 0.0) * (0.9 * r)
+        })
+        .collect()
 }
 
 criterion_group!(benches, bench_tube, bench_mesh);
