@@ -1,11 +1,11 @@
-//! A sparse uniform grid of candidate lists, shared by the tube, mesh and centerline indexes.
+//! A sparse uniform grid of candidate lists, shared by the tube and centerline indexes.
 //!
 //! Why: a lumen query must look at a handful of primitives, not all of them. Each covered
 //! cell holds the indices of every primitive that can be the nearest one for *some* point
 //! of the cell; a query finds its cell in O(1) and takes the minimum over that short list.
 //!
 //! **The conservative bound.** Let `f_i` be the distance function of primitive `i` (signed
-//! distance of a convex solid, or unsigned distance to a triangle or segment). Each is
+//! distance of a convex solid, or unsigned distance to a segment). Each is
 //! 1-Lipschitz and *convex* (the signed distance of a convex body is the supremum over unit
 //! `n` of the affine `n·p − h(n)`, `h` its support function). Take a cell with centre `c`,
 //! edge `e` and half-diagonal `h = e·√3/2`. For every point `p` of the cell:
@@ -22,7 +22,10 @@
 //!
 //! **Early exit.** Each candidate also stores `L_i` (as `f32`, rounded down) and the list
 //! is sorted by it: a query scanning the list can stop at the first `L_i` above the best
-//! distance found so far, since no later candidate can do better or tie.
+//! distance found so far, since no later candidate can do better or tie. It also stores
+//! `f_i(c)` and `g_i` (8 bits per component, the quantisation error taken off), so that a
+//! query at `p` can skip a candidate whose supporting-plane bound `f_i(c) + g_i·(p − c)` is
+//! already above the best: most are skipped for the price of a dot product.
 //!
 //! **Coverage.** A cell is stored when `min_j f_j(c) ≤ τ` (the cover threshold). Any point
 //! with `min_j f_j(p) ≤ τ − h` lies in a stored cell. Points in unstored cells (far outside)
@@ -39,8 +42,8 @@
 //! **Layout.** Cells are grouped into 4×4×4 blocks. A dense table over the blocks holds, for
 //! occupied blocks only, an offset into `cell_start` (64 entries per occupied block); cell
 //! `k`'s candidates (index and lower bound) are `items[cell_start[k]..cell_start[k + 1]]`.
-//! An empty range means the cell is not stored. Everything is 32-bit, so a case's index is
-//! about a megabyte and stays in cache.
+//! An empty range means the cell is not stored. A candidate takes 16 bytes; a built-in
+//! case's wall index is about 7 MB at 1 mm cells.
 
 use glam::DVec3;
 
