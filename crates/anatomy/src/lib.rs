@@ -45,7 +45,7 @@ pub use io::{
     write_csv_curves, write_mesh, write_obj, write_slicer_curve, write_stl, write_tree_csv,
     write_vtp_centerlines, BranchSelector, Curve, CurveFormat, CurveSpec, EdgeStats, ImportReport,
     ImportSpec, InsertionSpec, JoinKind, JoinRecord, ManifoldError, MeshReport, TargetSpec,
-    TreeTubes, Unjoined,
+    Unjoined,
 };
 pub use lumen::{
     brute_force_wall, CaseLumen, CenterlineIndex, CenterlineLocation, GridStats, Lumen, MeshLumen,

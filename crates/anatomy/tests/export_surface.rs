@@ -4,7 +4,7 @@ use std::f64::consts::PI;
 
 use anatomy::{
     check_manifold, enclosed_volume_mm3, lumen_surface, read_mesh, tree_surface, write_obj,
-    write_stl, Artery, Branch, BranchEnd, Joint, Label, Lumen, Side, TreeTubes, TriMesh,
+    write_stl, Artery, Branch, BranchEnd, Joint, Label, Lumen, Side, TriMesh, TubeLumen,
     VesselTree, WallSample,
 };
 use glam::DVec3;
@@ -222,7 +222,7 @@ fn tree_surface_is_closed_and_matches_its_tubes() {
     let m = tree_surface(&tree, h).unwrap();
     assert_closed(&m);
     // Every vertex lies on the union-of-tubes wall (checked with a brute-force minimum).
-    let tubes = TreeTubes::new(&tree, 10.0);
+    let tubes = TubeLumen::new(&tree).unwrap();
     for v in &m.vertices_mm {
         let mut best = f64::INFINITY;
         for b in &tree.branches {
@@ -236,7 +236,9 @@ fn tree_surface_is_closed_and_matches_its_tubes() {
         // Where tubes meet, the wall has creases; linear interpolation across one is off by
         // more than on a smooth wall, but still a fraction of a voxel.
         assert!(best.abs() < 0.5 * h, "vertex {v}: {best}");
-        assert!((tubes.wall(*v).signed_distance_mm - best).abs() < 1e-9);
+        // The index (round cones) agrees with this lerped-radius reference to well within
+        // a voxel on these gently tapering tubes.
+        assert!((tubes.wall(*v).signed_distance_mm - best).abs() < 0.05 * h);
     }
     // Volume: roughly the three tubes (cylinder sum; overlaps and caps within 10 %).
     let cyl: f64 = tree

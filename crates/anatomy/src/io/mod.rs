@@ -34,7 +34,7 @@ pub use mesh_io::{
 };
 pub use slicer::{read_slicer_curve, write_slicer_curve};
 pub use spec::{parse_label, BranchSelector, CurveSpec, ImportSpec, InsertionSpec, TargetSpec};
-pub use surface::{enclosed_volume_mm3, lumen_surface, tree_surface, TreeTubes};
+pub use surface::{enclosed_volume_mm3, lumen_surface, tree_surface};
 pub use vtp::{read_vtp_centerlines, write_vtp_centerlines};
 
 /// One centerline curve as read from a file, before it is assembled into a tree.

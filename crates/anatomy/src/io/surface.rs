@@ -20,7 +20,7 @@ use std::collections::{HashMap, VecDeque};
 use glam::DVec3;
 
 use crate::error::{AnatomyError, Result};
-use crate::lumen::{Lumen, WallSample};
+use crate::lumen::Lumen;
 use crate::mesh::TriMesh;
 use crate::tree::VesselTree;
 
@@ -371,154 +371,8 @@ pub fn enclosed_volume_mm3(mesh: &TriMesh) -> f64 {
         .sum()
 }
 
-/// One centerline segment's tube: a cone between two spheres' centres with linearly
-/// interpolated radius.
-#[derive(Clone, Copy, Debug)]
-struct Seg {
-    a: DVec3,
-    b: DVec3,
-    ra: f64,
-    rb: f64,
-}
-
-impl Seg {
-    fn wall(&self, p: DVec3) -> WallSample {
-        let ab = self.b - self.a;
-        let len2 = ab.length_squared();
-        let t = if len2 > 0.0 {
-            ((p - self.a).dot(ab) / len2).clamp(0.0, 1.0)
-        } else {
-            0.0
-        };
-        let c = self.a + t * ab;
-        let r = self.ra + t * (self.rb - self.ra);
-        let off = p - c;
-        let dist = off.length();
-        let normal = if dist > 1e-12 {
-            off / dist
-        } else {
-            ab.any_orthonormal_vector()
-        };
-        WallSample {
-            signed_distance_mm: dist - r,
-            normal,
-        }
-    }
-}
-
-/// A simple lumen for a vessel tree: the union of its centerline segments' tubes
-/// (distance to the segment minus the linearly interpolated radius, minimum over segments),
-/// with the distance clamped at `band_mm` outside.
-///
-/// Segments are bucketed in a uniform grid so a query looks only at nearby segments; the
-/// clamp keeps the field exactly `min(true distance, band)`, which is still 1-Lipschitz and
-/// so good for surface extraction. A reference implementation for export and tests; the
-/// simulator uses the faster tube index.
-#[derive(Clone, Debug)]
-pub struct TreeTubes {
-    segs: Vec<Seg>,
-    origin: DVec3,
-    cell_mm: f64,
-    dims: [usize; 3],
-    buckets: Vec<Vec<u32>>,
-    band_mm: f64,
-}
-
-impl TreeTubes {
-    /// Index the tubes of `tree`; queries farther than `band_mm` outside every tube return
-    /// `band_mm`.
-    pub fn new(tree: &VesselTree, band_mm: f64) -> TreeTubes {
-        let band_mm = if band_mm.is_finite() && band_mm > 0.0 {
-            band_mm
-        } else {
-            1.0
-        };
-        let mut segs = Vec::new();
-        for b in &tree.branches {
-            for i in 1..b.points_mm.len().min(b.radii_mm.len()) {
-                segs.push(Seg {
-                    a: b.points_mm[i - 1],
-                    b: b.points_mm[i],
-                    ra: b.radii_mm[i - 1],
-                    rb: b.radii_mm[i],
-                });
-            }
-            if b.points_mm.len() == 1 && !b.radii_mm.is_empty() {
-                segs.push(Seg {
-                    a: b.points_mm[0],
-                    b: b.points_mm[0],
-                    ra: b.radii_mm[0],
-                    rb: b.radii_mm[0],
-                });
-            }
-        }
-        let (lo, hi) = if segs.is_empty() {
-            (DVec3::ZERO, DVec3::ZERO)
-        } else {
-            tree.bounds_mm()
-        };
-        let cell_mm = (4.0 * band_mm).max(2.0);
-        let origin = lo - DVec3::splat(band_mm + cell_mm);
-        let span = hi + DVec3::splat(band_mm + cell_mm) - origin;
-        let dims = [0, 1, 2].map(|a| ((span[a] / cell_mm).ceil() as usize).clamp(1, 4096));
-        let mut buckets = vec![Vec::new(); dims[0] * dims[1] * dims[2]];
-        let cell_of = |p: DVec3, a: usize| -> usize {
-            (((p[a] - origin[a]) / cell_mm).floor().max(0.0) as usize).min(dims[a] - 1)
-        };
-        for (si, s) in segs.iter().enumerate() {
-            let pad = DVec3::splat(s.ra.max(s.rb) + band_mm);
-            let smin = s.a.min(s.b) - pad;
-            let smax = s.a.max(s.b) + pad;
-            for z in cell_of(smin, 2)..=cell_of(smax, 2) {
-                for y in cell_of(smin, 1)..=cell_of(smax, 1) {
-                    for x in cell_of(smin, 0)..=cell_of(smax, 0) {
-                        buckets[x + dims[0] * (y + dims[1] * z)].push(si as u32);
-                    }
-                }
-            }
-        }
-        TreeTubes {
-            segs,
-            origin,
-            cell_mm,
-            dims,
-            buckets,
-            band_mm,
-        }
-    }
-
-    /// The clamp distance, mm.
-    pub fn band_mm(&self) -> f64 {
-        self.band_mm
-    }
-}
-
-impl Lumen for TreeTubes {
-    fn wall(&self, p_mm: DVec3) -> WallSample {
-        let far = WallSample {
-            signed_distance_mm: self.band_mm,
-            normal: DVec3::Z,
-        };
-        let rel = (p_mm - self.origin) / self.cell_mm;
-        if !rel.is_finite() || rel.min_element() < 0.0 {
-            return far;
-        }
-        let c = [rel.x as usize, rel.y as usize, rel.z as usize];
-        if (0..3).any(|a| c[a] >= self.dims[a]) {
-            return far;
-        }
-        let mut best = far;
-        for &si in &self.buckets[c[0] + self.dims[0] * (c[1] + self.dims[1] * c[2])] {
-            let w = self.segs[si as usize].wall(p_mm);
-            if w.signed_distance_mm < best.signed_distance_mm {
-                best = w;
-            }
-        }
-        best
-    }
-}
-
-/// The watertight surface of a tree's tube lumen ([`TreeTubes`]) at `voxel_mm` resolution.
+/// The watertight surface of a tree's tube lumen ([`TubeLumen`](crate::TubeLumen)) at
+/// `voxel_mm` resolution.
 pub fn tree_surface(tree: &VesselTree, voxel_mm: f64) -> Result<TriMesh> {
     if !(voxel_mm.is_finite() && voxel_mm > 0.0) {
         return Err(AnatomyError::Param {
@@ -526,11 +380,7 @@ pub fn tree_surface(tree: &VesselTree, voxel_mm: f64) -> Result<TriMesh> {
             message: format!("must be a positive number of mm, is {voxel_mm}"),
         });
     }
-    tree.validate()?;
-    // Clamp beyond the block-skipping margin so that far blocks are recognised as empty.
-    let half_diag = 0.5 * (BLOCK as f64) * voxel_mm * 3f64.sqrt();
-    let band = 2.0 * (1.5 * half_diag + voxel_mm);
-    let tubes = TreeTubes::new(tree, band);
+    let tubes = crate::TubeLumen::new(tree)?;
     let (lo, hi) = tree.bounds_mm();
     let pad = DVec3::splat(2.0 * voxel_mm);
     lumen_surface(&tubes, (lo - pad, hi + pad), voxel_mm)
