@@ -24,17 +24,37 @@ mod lumen;
 mod mesh;
 mod morphometry;
 mod paths;
-mod render;
+pub mod render;
 mod tree;
 
-pub use builtin::{builtin_case, BUILTIN_NAMES};
+pub use augment::{augment, augment_factors, scale, scale_center};
+pub use builtin::{builtin_case, builtin_params, BuiltinSpec, BUILTIN_NAMES, BUILTIN_SPECS};
 pub use case::{
     standard_insertion, standard_targets, Case, Insertion, Provenance, Target, CASE_FORMAT_VERSION,
     INSERTION_ARC_MM, TARGETS_PER_SIDE,
 };
 pub use error::{AnatomyError, Result};
-pub use lumen::{Lumen, WallSample};
+pub use generate::{
+    generate, generate_detailed, Generated, GeneratorParams, SideSpec, SideVariant, SiphonShape,
+    MAX_TORTUOSITY, MIN_TORTUOSITY,
+};
+pub use io::{
+    assemble, build_case, check_manifold, curve_files, curve_format, enclosed_volume_mm3,
+    import_folder, lumen_surface, parse_label, read_csv_curve, read_curves, read_mesh,
+    read_mesh_report, read_slicer_curve, read_vtp_centerlines, tree_surface, weld_vertices,
+    write_csv_curves, write_mesh, write_obj, write_slicer_curve, write_stl, write_tree_csv,
+    write_vtp_centerlines, BranchSelector, Curve, CurveFormat, CurveSpec, EdgeStats, ImportReport,
+    ImportSpec, InsertionSpec, JoinKind, JoinRecord, ManifoldError, MeshReport, TargetSpec,
+    Unjoined,
+};
+pub use lumen::{
+    brute_force_wall, CaseLumen, CenterlineIndex, CenterlineLocation, GridStats, Lumen, MeshLumen,
+    TubeLumen, TubeLumenParams, WallSample,
+};
 pub use mesh::TriMesh;
+pub use morphometry::{morphometry, tortuosity, Morphometry, ANGLE_CHORD_MM};
+pub use paths::{CenterlinePath, DistanceField, PathGraph};
+pub use render::{render_case, Projection, RenderOptions};
 pub use tree::{
     Artery, Branch, BranchEnd, BranchId, IcaSegment, Joint, Label, SegmentMark, Side, VesselTree,
 };
