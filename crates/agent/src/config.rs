@@ -41,6 +41,10 @@ pub struct SacConfig {
     /// Run the rollout worker on its own thread, in parallel with the learner. Results are the
     /// same bit for bit either way (hand-offs happen only at phase boundaries). Default true.
     pub parallel: bool,
+    /// Threads stepping the training environments (each environment owns its RNG streams,
+    /// so the results do not depend on this). Evaluation uses `max(2, rollout_threads)`
+    /// threads. Default 1 (the 2-core layout: one core learns, one simulates).
+    pub rollout_threads: usize,
     /// Learner device. Default `cpu`.
     pub compute: Compute,
     /// On the CPU, run the LSTMs (forward and backward) in the hand-written kernel of
@@ -119,6 +123,7 @@ impl Default for SacConfig {
             n_envs: 4,
             phase_steps: 500,
             parallel: true,
+            rollout_threads: 1,
             compute: Compute::Cpu,
             fused_lstm: true,
             heatup_steps: 10_000,
@@ -179,6 +184,7 @@ impl SacConfig {
         };
         let positive = [
             ("n_envs", self.n_envs),
+            ("rollout_threads", self.rollout_threads),
             ("phase_steps", self.phase_steps as usize),
             ("lstm_units", self.lstm_units),
             ("replay_episodes", self.replay_episodes),
@@ -228,6 +234,11 @@ impl SacConfig {
             );
         }
         Ok(())
+    }
+
+    /// Evaluation environments (episodes are spread over them, one thread each).
+    pub fn eval_envs(&self) -> usize {
+        self.rollout_threads.max(2)
     }
 
     /// Target entropy: the configured one, or `-action_dim`.

@@ -30,11 +30,11 @@ pub use policy::{LstmState, PolicySnapshot};
 pub use replay::{Episode, Replay, SequenceBatch, Windows};
 pub use sac::{
     actor_loss, alpha_loss_grad, critic_loss, device, host, masked_mean, softplus,
-    squashed_gaussian, stream_rng, td_target, tensor, Learner, ScalarAdam, UpdateStats, STREAM_ACT,
-    STREAM_EPISODES, STREAM_INIT, STREAM_LEARN,
+    squashed_gaussian, stream_rng, td_target, tensor, Learner, ScalarAdam, UpdateStats,
+    STREAM_ACT_BASE, STREAM_EPISODES_BASE, STREAM_INIT, STREAM_LEARN,
 };
 pub use toy::{PointReach, PointReachParams};
 pub use train::{
     evaluate, load_policy, save_policy, EnvRole, EvalSummary, Finished, MeanSd, Outcome, Progress,
-    Trainer, EVAL_ENVS, METRICS_HEADER, PROGRESS_HEADER,
+    Trainer, METRICS_HEADER, PROGRESS_HEADER,
 };

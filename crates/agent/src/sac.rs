@@ -218,10 +218,11 @@ pub fn stream_rng(seed: u64, stream: u64) -> ChaCha8Rng {
 pub const STREAM_INIT: u64 = 1;
 /// RNG streams: replay sampling and policy noise in updates.
 pub const STREAM_LEARN: u64 = 2;
-/// RNG streams: exploration noise and heatup actions.
-pub const STREAM_ACT: u64 = 3;
-/// RNG streams: episode seeds.
-pub const STREAM_EPISODES: u64 = 4;
+/// RNG streams: exploration noise and heatup actions of training environment i is stream
+/// `STREAM_ACT_BASE + i`.
+pub const STREAM_ACT_BASE: u64 = 1 << 16;
+/// RNG streams: episode seeds of training environment i is stream `STREAM_EPISODES_BASE + i`.
+pub const STREAM_EPISODES_BASE: u64 = 2 << 16;
 
 fn adam(config: &SacConfig) -> ModuleOptimizer {
     AdamConfig::new()

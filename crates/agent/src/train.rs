@@ -37,7 +37,7 @@ use crate::error::AgentError;
 use crate::nets::Actor;
 use crate::policy::{LstmState, PolicySnapshot};
 use crate::replay::{Episode, Replay};
-use crate::sac::{stream_rng, Learner, UpdateStats, STREAM_ACT, STREAM_EPISODES};
+use crate::sac::{stream_rng, Learner, UpdateStats, STREAM_ACT_BASE, STREAM_EPISODES_BASE};
 
 /// Which environment a factory is asked for.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -52,13 +52,21 @@ pub enum EnvRole {
 // Rollout
 
 /// An episode in progress in one training environment.
-#[derive(Clone, Debug, PartialEq)]
-struct Slot {
+/// One training environment with its episode in progress and its own RNG streams (so that
+/// environments can be stepped on several threads with the same results).
+struct Slot<E> {
+    env: E,
+    /// Seed of the episode in progress.
     seed: u64,
     obs: Vec<f32>,
     actions: Vec<f32>,
     rewards: Vec<f32>,
+    /// The acting policy's recurrent state.
     state: LstmState,
+    /// Exploration noise and heatup actions of this environment.
+    act_rng: ChaCha8Rng,
+    /// Episode seeds of this environment.
+    seed_rng: ChaCha8Rng,
 }
 
 /// An episode finished during a phase.
@@ -72,38 +80,112 @@ pub struct Finished {
     pub ret: f64,
 }
 
-/// The training environments, their episodes in progress and the exploration RNGs.
+/// The training environments: a phase's steps go round-robin over them (step j of a phase is
+/// environment `j mod n_envs`'s), so each environment's share of the steps, and the global
+/// step index of each of its steps, is fixed in advance. With each environment owning its RNG
+/// streams, they can then be stepped on any number of threads with identical results.
 struct Rollout<E> {
-    envs: Vec<E>,
-    slots: Vec<Slot>,
-    act_rng: ChaCha8Rng,
-    seed_rng: ChaCha8Rng,
+    slots: Vec<Slot<E>>,
+    threads: usize,
+}
+
+/// RNG stream of environment `i`'s exploration noise.
+fn stream_act(i: usize) -> u64 {
+    STREAM_ACT_BASE + i as u64
+}
+
+/// RNG stream of environment `i`'s episode seeds.
+fn stream_episodes(i: usize) -> u64 {
+    STREAM_EPISODES_BASE + i as u64
+}
+
+impl<E: Environment> Slot<E> {
+    /// Steps this environment `count` times; its k-th step has index `offset + k·stride` in
+    /// the phase. Returns the finished episodes with the phase index of their last step.
+    #[allow(clippy::too_many_arguments)]
+    fn collect(
+        &mut self,
+        policy: &PolicySnapshot,
+        count: u64,
+        offset: u64,
+        stride: u64,
+        first_step: u64,
+        heatup: u64,
+    ) -> Result<Vec<(u64, Finished)>, AgentError> {
+        let od = policy.obs_dim();
+        let mut finished = Vec::new();
+        for k in 0..count {
+            let index = offset + k * stride;
+            let obs = &self.obs[self.obs.len() - od..];
+            let mut action = policy.act(obs, &mut self.state, Some(&mut self.act_rng));
+            if first_step + index < heatup {
+                for a in &mut action {
+                    *a = self.act_rng.random_range(-1.0..1.0);
+                }
+            }
+            let step = self.env.step(&action).map_err(AgentError::Env)?;
+            if step.obs.len() != od {
+                return Err(AgentError::Shape(format!(
+                    "observation has {} values, expected {od}",
+                    step.obs.len()
+                )));
+            }
+            self.actions.extend_from_slice(&action);
+            self.rewards.push(step.reward);
+            self.obs.extend_from_slice(&step.obs);
+            if step.done() {
+                let ret = self.rewards.iter().map(|&r| f64::from(r)).sum();
+                let stats = self.env.episode_stats();
+                self.seed = self.seed_rng.next_u64();
+                let first = self.env.reset(self.seed).map_err(AgentError::Env)?;
+                self.state = policy.zero_state();
+                let episode = Episode {
+                    obs: std::mem::replace(&mut self.obs, first),
+                    actions: std::mem::take(&mut self.actions),
+                    rewards: std::mem::take(&mut self.rewards),
+                    terminated: step.terminated,
+                };
+                finished.push((
+                    index,
+                    Finished {
+                        episode,
+                        stats,
+                        ret,
+                    },
+                ));
+            }
+        }
+        Ok(finished)
+    }
 }
 
 impl<E: Environment> Rollout<E> {
-    fn new(mut envs: Vec<E>, seed: u64, hidden: usize) -> Result<Self, AgentError> {
-        let mut seed_rng = stream_rng(seed, STREAM_EPISODES);
+    fn new(envs: Vec<E>, seed: u64, hidden: usize, threads: usize) -> Result<Self, AgentError> {
         let mut slots = Vec::with_capacity(envs.len());
-        for env in &mut envs {
+        for (i, mut env) in envs.into_iter().enumerate() {
+            let mut seed_rng = stream_rng(seed, stream_episodes(i));
             let s = seed_rng.next_u64();
+            let obs = env.reset(s).map_err(AgentError::Env)?;
             slots.push(Slot {
+                env,
                 seed: s,
-                obs: env.reset(s).map_err(AgentError::Env)?,
+                obs,
                 actions: Vec::new(),
                 rewards: Vec::new(),
                 state: zero_state(hidden),
+                act_rng: stream_rng(seed, stream_act(i)),
+                seed_rng,
             });
         }
         Ok(Self {
-            envs,
             slots,
-            act_rng: stream_rng(seed, STREAM_ACT),
-            seed_rng,
+            threads: threads.max(1),
         })
     }
 
-    /// Steps the environments round-robin for `n` exploration steps; `first_step` is the
-    /// global count before this phase (heatup uses uniform actions while below `heatup`).
+    /// Steps the environments for `n` exploration steps (round-robin order); `first_step` is
+    /// the global count before this phase (heatup uses uniform actions while below `heatup`).
+    /// Finished episodes come back in the order they finished in the round-robin sequence.
     fn collect(
         &mut self,
         policy: &PolicySnapshot,
@@ -111,61 +193,55 @@ impl<E: Environment> Rollout<E> {
         first_step: u64,
         heatup: u64,
     ) -> Result<Vec<Finished>, AgentError> {
-        let od = policy.obs_dim();
-        let mut finished = Vec::new();
-        let mut done = 0u64;
-        while done < n {
-            for (env, slot) in self.envs.iter_mut().zip(self.slots.iter_mut()) {
-                if done == n {
-                    break;
-                }
-                let obs = &slot.obs[slot.obs.len() - od..];
-                let mut action = policy.act(obs, &mut slot.state, Some(&mut self.act_rng));
-                if first_step + done < heatup {
-                    for a in &mut action {
-                        *a = self.act_rng.random_range(-1.0..1.0);
-                    }
-                }
-                let step = env.step(&action).map_err(AgentError::Env)?;
-                if step.obs.len() != od {
-                    return Err(AgentError::Shape(format!(
-                        "observation has {} values, expected {od}",
-                        step.obs.len()
-                    )));
-                }
-                slot.actions.extend_from_slice(&action);
-                slot.rewards.push(step.reward);
-                slot.obs.extend_from_slice(&step.obs);
-                done += 1;
-                if step.done() {
-                    let ret = slot.rewards.iter().map(|&r| f64::from(r)).sum();
-                    let stats = env.episode_stats();
-                    let s = self.seed_rng.next_u64();
-                    let first = env.reset(s).map_err(AgentError::Env)?;
-                    let old = std::mem::replace(
-                        slot,
-                        Slot {
-                            seed: s,
-                            obs: first,
-                            actions: Vec::new(),
-                            rewards: Vec::new(),
-                            state: policy.zero_state(),
-                        },
-                    );
-                    finished.push(Finished {
-                        episode: Episode {
-                            obs: old.obs,
-                            actions: old.actions,
-                            rewards: old.rewards,
-                            terminated: step.terminated,
-                        },
-                        stats,
-                        ret,
-                    });
-                }
+        let m = self.slots.len() as u64;
+        let share = |i: u64| n / m + u64::from(i < n % m);
+        let per_thread = self.slots.len().div_ceil(self.threads);
+        let mut finished: Vec<(u64, Finished)> = Vec::new();
+        if self.threads == 1 {
+            for (i, slot) in self.slots.iter_mut().enumerate() {
+                let i = i as u64;
+                finished.extend(slot.collect(policy, share(i), i, m, first_step, heatup)?);
+            }
+        } else {
+            let results: Vec<Result<Vec<(u64, Finished)>, AgentError>> =
+                std::thread::scope(|scope| {
+                    let handles: Vec<_> = self
+                        .slots
+                        .chunks_mut(per_thread)
+                        .enumerate()
+                        .map(|(c, chunk)| {
+                            scope.spawn(move || {
+                                let mut out = Vec::new();
+                                for (j, slot) in chunk.iter_mut().enumerate() {
+                                    let i = (c * per_thread + j) as u64;
+                                    out.extend(slot.collect(
+                                        policy,
+                                        share(i),
+                                        i,
+                                        m,
+                                        first_step,
+                                        heatup,
+                                    )?);
+                                }
+                                Ok(out)
+                            })
+                        })
+                        .collect();
+                    handles
+                        .into_iter()
+                        .map(|h| {
+                            h.join().unwrap_or_else(|_| {
+                                Err(AgentError::Shape("rollout thread panicked".into()))
+                            })
+                        })
+                        .collect()
+                });
+            for r in results {
+                finished.extend(r?);
             }
         }
-        Ok(finished)
+        finished.sort_by_key(|(index, _)| *index);
+        Ok(finished.into_iter().map(|(_, f)| f).collect())
     }
 }
 
@@ -439,9 +515,6 @@ pub struct Trainer<E: Environment> {
     run_dir: Option<PathBuf>,
 }
 
-/// Evaluation environments created per run (episodes are spread over them in parallel).
-pub const EVAL_ENVS: usize = 2;
-
 impl<E: Environment> Trainer<E> {
     /// A fresh run. `make_env` builds each training and evaluation environment; `run_dir`, if
     /// given, receives `config.toml`, `metrics.csv`, `progress.csv`, `checkpoint/`, `best/`.
@@ -453,12 +526,12 @@ impl<E: Environment> Trainer<E> {
         let envs = (0..config.n_envs)
             .map(|i| make_env(EnvRole::Train(i)).map_err(AgentError::Env))
             .collect::<Result<Vec<_>, _>>()?;
-        let eval_envs = (0..EVAL_ENVS)
+        let eval_envs = (0..config.eval_envs())
             .map(|i| make_env(EnvRole::Eval(i)).map_err(AgentError::Env))
             .collect::<Result<Vec<_>, _>>()?;
         let (od, ad) = (envs[0].obs_dim(), envs[0].action_dim());
         let learner = Learner::new(config, od, ad)?;
-        let rollout = Rollout::new(envs, config.seed, config.lstm_units)?;
+        let rollout = Rollout::new(envs, config.seed, config.lstm_units, config.rollout_threads)?;
         if let Some(dir) = run_dir {
             fs::create_dir_all(dir).map_err(|e| AgentError::io(dir, e))?;
             let p = dir.join("config.toml");
@@ -730,8 +803,8 @@ struct SavedState {
     log_alpha: f64,
     alpha_opt: crate::sac::ScalarAdam,
     learn_rng: RngState,
-    act_rng: RngState,
-    seed_rng: RngState,
+    act_rngs: Vec<RngState>,
+    seed_rngs: Vec<RngState>,
     slot_seeds: Vec<u64>,
     slot_lengths: Vec<usize>,
     recent: Vec<(f64, bool, usize)>,
@@ -823,8 +896,8 @@ impl<E: Environment> Trainer<E> {
             log_alpha: l.log_alpha,
             alpha_opt: l.alpha_opt.clone(),
             learn_rng: RngState::of(&l.rng),
-            act_rng: RngState::of(&r.act_rng),
-            seed_rng: RngState::of(&r.seed_rng),
+            act_rngs: r.slots.iter().map(|s| RngState::of(&s.act_rng)).collect(),
+            seed_rngs: r.slots.iter().map(|s| RngState::of(&s.seed_rng)).collect(),
             slot_seeds: r.slots.iter().map(|s| s.seed).collect(),
             slot_lengths: r.slots.iter().map(|s| s.rewards.len()).collect(),
             recent: self.recent.iter().cloned().collect(),
@@ -904,7 +977,6 @@ impl<E: Environment> Trainer<E> {
         learner.updates = st.updates;
 
         let (od, ad, hu) = (st.obs_dim, st.action_dim, config.lstm_units);
-        let mut envs = Vec::with_capacity(config.n_envs);
         let floats = bytes_to_f32s(b.get("slots")?)?;
         let mut at = 0;
         let mut take = |n: usize| -> Result<Vec<f32>, AgentError> {
@@ -916,46 +988,58 @@ impl<E: Environment> Trainer<E> {
             Ok(v)
         };
         let mut slots = Vec::with_capacity(config.n_envs);
+        if [st.slot_lengths.len(), st.act_rngs.len(), st.seed_rngs.len()]
+            != [st.slot_seeds.len(); 3]
+        {
+            return Err(AgentError::Checkpoint(
+                "state.json: per-environment lists differ in length".into(),
+            ));
+        }
         for (i, (&seed, &len)) in st.slot_seeds.iter().zip(&st.slot_lengths).enumerate() {
-            let slot = Slot {
-                seed,
-                obs: take((len + 1) * od)?,
-                actions: take(len * ad)?,
-                rewards: take(len)?,
-                state: LstmState {
-                    h: take(hu)?,
-                    c: take(hu)?,
-                },
-            };
             let mut env = make_env(EnvRole::Train(i)).map_err(AgentError::Env)?;
+            let slot_obs = take((len + 1) * od)?;
+            let slot_actions = take(len * ad)?;
+            let slot_rewards = take(len)?;
             let first = env.reset(seed).map_err(AgentError::Env)?;
             let mismatch = || {
-                AgentError::Checkpoint(format!("training env {i} does not reproduce its episode from seed {seed}: the environment is not deterministic"))
+                AgentError::Checkpoint(format!(
+                    "training env {i} does not reproduce its episode from seed {seed}: \
+                     the environment is not deterministic"
+                ))
             };
-            if first != slot.obs[..od] {
+            if first != slot_obs[..od] {
                 return Err(mismatch());
             }
             for k in 0..len {
                 let step = env
-                    .step(&slot.actions[k * ad..(k + 1) * ad])
+                    .step(&slot_actions[k * ad..(k + 1) * ad])
                     .map_err(AgentError::Env)?;
-                if step.obs != slot.obs[(k + 1) * od..(k + 2) * od]
-                    || step.reward.to_bits() != slot.rewards[k].to_bits()
+                if step.obs != slot_obs[(k + 1) * od..(k + 2) * od]
+                    || step.reward.to_bits() != slot_rewards[k].to_bits()
                 {
                     return Err(mismatch());
                 }
             }
-            envs.push(env);
-            slots.push(slot);
+            slots.push(Slot {
+                env,
+                seed,
+                obs: slot_obs,
+                actions: slot_actions,
+                rewards: slot_rewards,
+                state: LstmState {
+                    h: take(hu)?,
+                    c: take(hu)?,
+                },
+                act_rng: st.act_rngs[i].restore()?,
+                seed_rng: st.seed_rngs[i].restore()?,
+            });
         }
-        let eval_envs = (0..EVAL_ENVS)
+        let eval_envs = (0..config.eval_envs())
             .map(|i| make_env(EnvRole::Eval(i)).map_err(AgentError::Env))
             .collect::<Result<Vec<_>, _>>()?;
         let rollout = Rollout {
-            envs,
             slots,
-            act_rng: st.act_rng.restore()?,
-            seed_rng: st.seed_rng.restore()?,
+            threads: config.rollout_threads.max(1),
         };
         let replay = Replay::read_from(&mut b.get("replay")?)?;
         for f in ["metrics.csv", "progress.csv"] {

@@ -1,6 +1,7 @@
 //! Checkpoint and resume: an interrupted run continued with `Trainer::resume` ends with the
 //! same networks and metrics, bit for bit, as an uninterrupted run; and the parallel rollout
-//! gives the same numbers as the sequential one.
+//! (worker beside the learner, environments over several threads) gives the same numbers as
+//! the sequential one.
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -101,6 +102,7 @@ fn resumed_run_matches_uninterrupted_run_bit_for_bit() {
 fn parallel_and_sequential_rollouts_give_identical_runs() {
     let mut config = tiny();
     config.total_steps = 700;
+    config.n_envs = 3;
     let p = dir("par");
     let s = dir("seq");
     run(

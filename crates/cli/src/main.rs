@@ -5,7 +5,10 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 mod anatomy;
+mod bench_learn;
 mod common;
+mod curve;
+mod train;
 
 /// endonav: train and evaluate agents that steer a micro-catheter and micro-guidewire
 /// from the internal carotid artery to the middle cerebral artery.
@@ -21,11 +24,30 @@ enum Command {
     /// Vessel anatomy: built-in cases, generator, import/export, pictures.
     #[command(subcommand)]
     Anatomy(anatomy::AnatomyCmd),
+    /// Train a Soft Actor-Critic agent (for now on the toy task: the env crate is not here yet).
+    Train(train::TrainArgs),
+    /// Evaluate a checkpoint with the deterministic policy on fixed seeds.
+    Eval(train::EvalArgs),
+    /// Benchmarks (figures for BENCHMARKS.md).
+    #[command(subcommand)]
+    Bench(BenchCmd),
+}
+
+#[derive(Subcommand, Debug)]
+enum BenchCmd {
+    /// Gradient updates per second of the learner for the presets.
+    Learn(bench_learn::LearnArgs),
+    /// End-to-end exploration steps per second while training (worker and learner busy).
+    Train(bench_learn::TrainArgs),
 }
 
 fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     match cli.command {
         Command::Anatomy(cmd) => anatomy::run(cmd),
+        Command::Train(args) => train::run_train(args),
+        Command::Eval(args) => train::run_eval(args),
+        Command::Bench(BenchCmd::Learn(args)) => bench_learn::run_learn(args),
+        Command::Bench(BenchCmd::Train(args)) => bench_learn::run_train(args),
     }
 }
 
