@@ -97,7 +97,11 @@ pub struct SacConfig {
     /// (`log α = 0`) suits MuJoCo's rewards of ~1–10 per step; with the paper's rewards
     /// (~0.01 per step, +1 on success) α = 1 keeps the policy uniform for thousands of updates.
     pub init_alpha: f64,
-    /// Learning rate of `log α` (Adam). Default 3e-4.
+    /// Learning rate of `log α` (Adam). Default 1e-3 (CleanRL's `q_lr`, which it uses for α).
+    /// Slower tuning hurts goal-reaching tasks: while α·entropy per step exceeds the step
+    /// penalty, reaching the goal (which ends the episode and its entropy bonus) is worth less
+    /// to the soft value than wandering; with 3e-4 the cpu preset learnt the toy task and then
+    /// collapsed to slow wandering, with 1e-3 it stayed at 100 % (RESULTS.md).
     pub alpha_lr: f64,
     /// Target entropy; `None` (default) means `-action_dim`.
     pub target_entropy: Option<f64>,
@@ -142,7 +146,7 @@ impl Default for SacConfig {
             tau: 0.005,
             autotune_alpha: true,
             init_alpha: 0.05,
-            alpha_lr: 3e-4,
+            alpha_lr: 1e-3,
             target_entropy: None,
             eval_every_steps: 50_000,
             eval_episodes: 80,

@@ -752,6 +752,78 @@ mod tests {
     }
 
     #[test]
+    fn fused_and_burn_paths_agree_at_preset_sizes() {
+        // the cpu preset's sizes: gemm takes its larger-matrix paths here
+        let (od, ad) = (30, 4);
+        let config = |fused| SacConfig {
+            lstm_units: 64,
+            hidden: vec![256, 256],
+            batch_size: 32,
+            sequence_steps: 8,
+            burn_in_steps: 8,
+            fused_lstm: fused,
+            ..Default::default()
+        };
+        let mut rng = stream_rng(4, 4);
+        let mut replay = Replay::new(od, ad, 100);
+        for e in 0..20 {
+            let n = 10 + 3 * e;
+            replay
+                .push(crate::replay::Episode {
+                    obs: (0..(n + 1) * od)
+                        .map(|_| rng.random_range(-1.0..1.0))
+                        .collect(),
+                    actions: (0..n * ad).map(|_| rng.random_range(-1.0..1.0)).collect(),
+                    rewards: (0..n).map(|_| rng.random_range(-1.0..1.0)).collect(),
+                    terminated: e % 3 == 0,
+                })
+                .unwrap();
+        }
+        let mut a = Learner::new(&config(true), od, ad).unwrap();
+        let mut b = Learner::new(&config(false), od, ad).unwrap();
+        let before = host(a.critics.q1.lstm.w_h.val());
+        for _ in 0..2 {
+            a.update(&replay, 1e-3).unwrap();
+            b.update(&replay, 1e-3).unwrap();
+        }
+        for (x, y, what) in [
+            (
+                host(a.actor.lstm.w_x.val()),
+                host(b.actor.lstm.w_x.val()),
+                "actor w_x",
+            ),
+            (
+                host(a.actor.lstm.w_h.val()),
+                host(b.actor.lstm.w_h.val()),
+                "actor w_h",
+            ),
+            (
+                host(a.critics.q1.lstm.w_h.val()),
+                host(b.critics.q1.lstm.w_h.val()),
+                "q1 w_h",
+            ),
+            (
+                host(a.critics.q2.lstm.b.val()),
+                host(b.critics.q2.lstm.b.val()),
+                "q2 b",
+            ),
+            (
+                host(a.actor.head.layers[0].weight.val()),
+                host(b.actor.head.layers[0].weight.val()),
+                "actor head",
+            ),
+        ] {
+            let worst = x
+                .iter()
+                .zip(&y)
+                .map(|(p, q)| (p - q).abs())
+                .fold(0.0, f32::max);
+            assert!(worst < 2e-5, "{what}: fused and burn differ by {worst}");
+        }
+        assert_ne!(before, host(a.critics.q1.lstm.w_h.val()));
+    }
+
+    #[test]
     fn snapshot_acts_like_the_burn_policy() {
         let d = cpu();
         let mut rng = stream_rng(3, 0);

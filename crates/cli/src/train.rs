@@ -22,12 +22,25 @@ pub enum EnvKind {
     /// The toy point-reaching task (2-D point, random goal, 4-D action). The real
     /// navigation task is not available yet (it arrives with the `env` crate).
     Toy,
+    /// The toy task with the goal shown only in the first observation: solving it needs
+    /// the LSTM's memory (and windows that reach back to the episode start).
+    ToyMemory,
+}
+
+impl EnvKind {
+    fn params(self) -> PointReachParams {
+        match self {
+            EnvKind::Toy => PointReachParams::default(),
+            EnvKind::ToyMemory => PointReachParams {
+                goal_visible_steps: Some(1),
+                ..Default::default()
+            },
+        }
+    }
 }
 
 fn make_env(kind: EnvKind) -> impl FnMut(EnvRole) -> Result<PointReach, agent::EnvError> {
-    move |_role| match kind {
-        EnvKind::Toy => Ok(PointReach::new(PointReachParams::default())),
-    }
+    move |_role| Ok(PointReach::new(kind.params()))
 }
 
 /// Arguments of `endonav train`.
@@ -220,6 +233,7 @@ pub fn run_eval(args: EvalArgs) -> Result<ExitCode> {
         for i in 0..args.episodes {
             render_toy_episode(
                 &policy,
+                args.env.params(),
                 seed + i as u64,
                 &dir.join(format!("episode_{i:03}.png")),
             )?;
@@ -235,8 +249,12 @@ pub fn run_eval(args: EvalArgs) -> Result<ExitCode> {
 }
 
 /// The toy episode's path (blue), start (grey) and goal disc (green), 400 × 400 px.
-fn render_toy_episode(policy: &agent::PolicySnapshot, seed: u64, out: &Path) -> Result<()> {
-    let params = PointReachParams::default();
+fn render_toy_episode(
+    policy: &agent::PolicySnapshot,
+    params: PointReachParams,
+    seed: u64,
+    out: &Path,
+) -> Result<()> {
     let mut env = PointReach::new(params.clone());
     let mut obs = env.reset(seed).map_err(|e| anyhow::anyhow!("{e}"))?;
     let goal = [obs[2], obs[3]];
