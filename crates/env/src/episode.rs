@@ -1,0 +1,200 @@
+//! Termination, truncation and the per-step info: small explicit functions.
+//!
+//! Why separate functions: each decision is a pure function of this step's values, so it
+//! is tested on its own and `Env::step` lists them once, in order, with nothing depending
+//! on hidden state or call order. `terminated` (the target was reached: a true end of the
+//! task, no bootstrapping) is kept apart from `truncated` (time limit, vessel end, simulator
+//! error: the episode was cut off; a learner bootstraps from the final observation).
+
+use anatomy::Side;
+use glam::DVec3;
+use serde::{Deserialize, Serialize};
+
+use crate::observation::Observation;
+use crate::params::TipForceSample;
+use crate::reward::RewardTerms;
+use crate::sim::{Device, SimSnapshot};
+
+/// Why an episode was truncated.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", tag = "reason")]
+pub enum TruncationReason {
+    /// `max_steps` steps were taken without reaching the target.
+    MaxSteps,
+    /// A device tip reached a vessel end it cannot pass.
+    VesselEnd {
+        /// Which device.
+        device: Device,
+    },
+    /// The simulator failed on this step (its message is in [`StepInfo::sim_error`]).
+    SimError,
+}
+
+/// Success: the guidewire tip is within `radius_mm` (3D) of the target.
+pub fn terminal(guidewire_tip_mm: DVec3, target_mm: DVec3, radius_mm: f64) -> bool {
+    guidewire_tip_mm.distance(target_mm) <= radius_mm
+}
+
+/// Why to truncate after step number `step` (1-based), if at all. Precedence: a simulator
+/// error first (the state did not advance), then success wins over every other reason
+/// (`terminated` is returned, not truncated), then a vessel end (guidewire before catheter),
+/// then the step limit.
+pub fn truncation(
+    step: usize,
+    max_steps: usize,
+    terminated: bool,
+    at_dead_end: [bool; 2],
+    sim_failed: bool,
+) -> Option<TruncationReason> {
+    if sim_failed {
+        Some(TruncationReason::SimError)
+    } else if terminated {
+        None
+    } else if at_dead_end[1] {
+        Some(TruncationReason::VesselEnd {
+            device: Device::Guidewire,
+        })
+    } else if at_dead_end[0] {
+        Some(TruncationReason::VesselEnd {
+            device: Device::Catheter,
+        })
+    } else if step >= max_steps {
+        Some(TruncationReason::MaxSteps)
+    } else {
+        None
+    }
+}
+
+/// The tip force reading a step uses, N.
+pub fn tip_force_reading(s: &SimSnapshot, sample: TipForceSample) -> f64 {
+    match sample {
+        TipForceSample::EndOfStep => s.tip_force_n,
+        TipForceSample::MaxOverStep => s.tip_force_max_n.max(s.tip_force_n),
+    }
+}
+
+/// Everything known about a step beyond (obs, reward, terminated, truncated).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StepInfo {
+    /// Steps taken in this episode, including this one.
+    pub step: usize,
+    /// The target was reached on this step.
+    pub success: bool,
+    /// Guidewire tip force reading used for the reward, N (per `force_sample`).
+    pub tip_force_n: f64,
+    /// Largest guidewire tip force over this step's substeps, N.
+    pub tip_force_max_n: f64,
+    /// Shortest centerline distance from the guidewire tip to the target, mm.
+    pub path_length_mm: f64,
+    /// Straight-line distance from the guidewire tip to the target, mm.
+    pub distance_to_target_mm: f64,
+    /// The guidewire tip is in a branch off the route now.
+    pub wrong_branch: bool,
+    /// The guidewire tip has been in a wrong branch at some step of this episode.
+    pub wrong_branch_entered: bool,
+    /// Why the episode was truncated on this step, if it was.
+    pub truncation: Option<TruncationReason>,
+    /// The simulator's message when it failed on this step.
+    pub sim_error: Option<String>,
+    /// The reward's parts.
+    pub reward_terms: RewardTerms,
+}
+
+/// What `step` returns (Gymnasium's 5-tuple).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StepOutcome {
+    /// The observation after the step (on truncation: the final observation to bootstrap from).
+    pub obs: Observation,
+    /// The step's reward.
+    pub reward: f64,
+    /// The target was reached (the episode is over; do not bootstrap).
+    pub terminated: bool,
+    /// The episode was cut off (time limit, vessel end, simulator error).
+    pub truncated: bool,
+    /// Details.
+    pub info: StepInfo,
+}
+
+impl StepOutcome {
+    /// `terminated || truncated`.
+    pub fn done(&self) -> bool {
+        self.terminated || self.truncated
+    }
+}
+
+/// What one episode is: which case, side, target, rotations and scaling. Drawn from the
+/// seed by `reset`, or given directly to `reset_to` for systematic evaluation.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct EpisodeSpec {
+    /// Index into the env's case list.
+    pub case_index: usize,
+    /// Side of the start ICA and target MCA.
+    pub side: Side,
+    /// Target index among the side's ten (0 = most proximal).
+    pub target_index: usize,
+    /// Initial catheter rotation, rad.
+    pub catheter_rotation_rad: f64,
+    /// Initial guidewire rotation, rad.
+    pub guidewire_rotation_rad: f64,
+    /// Height (z) scale factor applied to the case (1 = none).
+    pub height_scale: f64,
+    /// Width (x) scale factor applied to the case (1 = none).
+    pub width_scale: f64,
+}
+
+/// What `reset` returns besides the observation.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ResetInfo {
+    /// The episode's definition.
+    pub spec: EpisodeSpec,
+    /// The seed given to `reset`, if any.
+    pub seed: Option<u64>,
+    /// The case's name.
+    pub case: String,
+    /// The target, mm (world frame).
+    pub target_mm: DVec3,
+    /// The target in the image plane, mm.
+    pub target_2d_mm: [f64; 2],
+    /// The insertion point (guide catheter tip), mm.
+    pub insertion_mm: DVec3,
+    /// Shortest centerline distance from the guidewire tip to the target at reset, mm.
+    pub initial_path_length_mm: f64,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn success_is_within_five_mm_in_3d() {
+        let t = DVec3::new(10.0, 20.0, 30.0);
+        assert!(terminal(t + DVec3::new(3.0, 0.0, 4.0), t, 5.0)); // exactly 5 mm
+        assert!(!terminal(t + DVec3::new(3.0, 0.1, 4.0), t, 5.0));
+        // A point 4 mm away in the image plane but 6 mm away in depth is not a success.
+        assert!(!terminal(t + DVec3::new(4.0, 6.0, 0.0), t, 5.0));
+    }
+
+    #[test]
+    fn truncation_precedence() {
+        use TruncationReason::*;
+        assert_eq!(truncation(5, 200, false, [false; 2], false), None);
+        assert_eq!(
+            truncation(200, 200, false, [false; 2], false),
+            Some(MaxSteps)
+        );
+        assert_eq!(truncation(200, 200, true, [true; 2], false), None);
+        assert_eq!(
+            truncation(200, 200, false, [true, true], false),
+            Some(VesselEnd {
+                device: Device::Guidewire
+            })
+        );
+        assert_eq!(
+            truncation(3, 200, false, [true, false], false),
+            Some(VesselEnd {
+                device: Device::Catheter
+            })
+        );
+        assert_eq!(truncation(3, 200, true, [false; 2], true), Some(SimError));
+    }
+}

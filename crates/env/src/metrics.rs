@@ -1,0 +1,412 @@
+//! Episode metrics (the paper's definitions) and their aggregation over episodes.
+//!
+//! Definitions (paper, "Experimental design and evaluation" and Table 2's caption):
+//! - **success**: the guidewire tip came within `success_radius_mm` of the target.
+//! - **procedure time**: steps / control rate, s, for successful episodes only.
+//! - **path ratio**: for unsuccessful episodes only, the share of the initial path length
+//!   covered, 1 − pathlength(end) / pathlength(start) (as stEVE's `PathRatio`; negative when
+//!   the tip ended farther away than it started).
+//! - **tip force**: the guidewire tip force magnitude at each step (the reading chosen by
+//!   `force_sample`); mean and maximum.
+//! - **trajectory length**: the 3D distance travelled by the guidewire tip, mm.
+//! - **wrong branch**: the guidewire tip entered a branch off the route (e.g. the ACA).
+//!
+//! Aggregation: means ± sample standard deviations (n − 1; 0 for one value) over episodes;
+//! the tip force mean and SD pool every step of every episode, as the paper's force column
+//! (SD larger than the mean) implies.
+
+use serde::{Deserialize, Serialize};
+
+use crate::episode::TruncationReason;
+
+/// Metrics of one finished episode.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct EpisodeMetrics {
+    /// The target was reached.
+    pub success: bool,
+    /// Control steps taken.
+    pub steps: usize,
+    /// Steps / control rate, s (`None` unless successful).
+    pub procedure_time_s: Option<f64>,
+    /// 1 − final / initial path length (`None` when successful).
+    pub path_ratio: Option<f64>,
+    /// Path length at reset, mm.
+    pub initial_path_length_mm: f64,
+    /// Path length at the end, mm.
+    pub final_path_length_mm: f64,
+    /// Mean guidewire tip force over the episode's steps, N (0 for an episode of no steps).
+    pub mean_tip_force_n: f64,
+    /// Sample SD of the tip force over the steps, N.
+    pub tip_force_sd_n: f64,
+    /// Largest tip force reading over the steps, N.
+    pub max_tip_force_n: f64,
+    /// Largest tip force over every solver substep of the episode, N (≥ `max_tip_force_n`
+    /// when `force_sample` is end of step).
+    pub peak_tip_force_n: f64,
+    /// Distance travelled by the guidewire tip, mm.
+    pub trajectory_length_mm: f64,
+    /// The guidewire tip entered a wrong branch at some step.
+    pub wrong_branch_entered: bool,
+    /// Why the episode was truncated, if it was.
+    pub truncation: Option<TruncationReason>,
+    /// Sum of the rewards, dimensionless.
+    pub episode_return: f64,
+}
+
+/// Accumulates one episode's metrics step by step.
+#[derive(Clone, Debug)]
+pub struct EpisodeRecorder {
+    control_rate_hz: f64,
+    initial_path_length_mm: f64,
+    final_path_length_mm: f64,
+    last_tip_mm: glam::DVec3,
+    steps: usize,
+    force_mean: f64,
+    force_m2: f64,
+    force_max: f64,
+    force_peak: f64,
+    trajectory_mm: f64,
+    wrong_branch: bool,
+    episode_return: f64,
+}
+
+/// What the recorder needs from a step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepRecord {
+    /// Guidewire tip after the step, mm.
+    pub tip_mm: glam::DVec3,
+    /// Tip force reading for the step, N.
+    pub tip_force_n: f64,
+    /// Largest tip force over the step's substeps, N.
+    pub tip_force_max_n: f64,
+    /// Path length after the step, mm.
+    pub path_length_mm: f64,
+    /// The tip is in a wrong branch after the step.
+    pub wrong_branch: bool,
+    /// The step's reward.
+    pub reward: f64,
+}
+
+impl EpisodeRecorder {
+    /// Start recording at reset.
+    pub fn new(control_rate_hz: f64, initial_path_length_mm: f64, tip_mm: glam::DVec3) -> Self {
+        EpisodeRecorder {
+            control_rate_hz,
+            initial_path_length_mm,
+            final_path_length_mm: initial_path_length_mm,
+            last_tip_mm: tip_mm,
+            steps: 0,
+            force_mean: 0.0,
+            force_m2: 0.0,
+            force_max: 0.0,
+            force_peak: 0.0,
+            trajectory_mm: 0.0,
+            wrong_branch: false,
+            episode_return: 0.0,
+        }
+    }
+
+    /// Add one step.
+    pub fn record(&mut self, s: &StepRecord) {
+        self.steps += 1;
+        // Welford's running mean and squared deviations.
+        let d = s.tip_force_n - self.force_mean;
+        self.force_mean += d / self.steps as f64;
+        self.force_m2 += d * (s.tip_force_n - self.force_mean);
+        self.force_max = self.force_max.max(s.tip_force_n);
+        self.force_peak = self.force_peak.max(s.tip_force_max_n).max(s.tip_force_n);
+        self.trajectory_mm += s.tip_mm.distance(self.last_tip_mm);
+        self.last_tip_mm = s.tip_mm;
+        self.final_path_length_mm = s.path_length_mm;
+        self.wrong_branch |= s.wrong_branch;
+        self.episode_return += s.reward;
+    }
+
+    /// Steps recorded so far.
+    pub fn steps(&self) -> usize {
+        self.steps
+    }
+
+    /// The episode's metrics, given how it ended.
+    pub fn finish(&self, success: bool, truncation: Option<TruncationReason>) -> EpisodeMetrics {
+        let path_ratio = (!success).then(|| {
+            if self.initial_path_length_mm > 0.0 {
+                1.0 - self.final_path_length_mm / self.initial_path_length_mm
+            } else {
+                0.0
+            }
+        });
+        EpisodeMetrics {
+            success,
+            steps: self.steps,
+            procedure_time_s: success.then(|| self.steps as f64 / self.control_rate_hz),
+            path_ratio,
+            initial_path_length_mm: self.initial_path_length_mm,
+            final_path_length_mm: self.final_path_length_mm,
+            mean_tip_force_n: self.force_mean,
+            tip_force_sd_n: if self.steps > 1 {
+                (self.force_m2 / (self.steps - 1) as f64).sqrt()
+            } else {
+                0.0
+            },
+            max_tip_force_n: self.force_max,
+            peak_tip_force_n: self.force_peak,
+            trajectory_length_mm: self.trajectory_mm,
+            wrong_branch_entered: self.wrong_branch,
+            truncation,
+            episode_return: self.episode_return,
+        }
+    }
+}
+
+/// Metrics over many episodes (what `endonav eval --json` prints per case and overall).
+/// Every `*_sd` is a sample standard deviation.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct MetricsSummary {
+    /// Number of episodes.
+    pub episodes: usize,
+    /// Share of successful episodes, 0–1.
+    pub success_rate: f64,
+    /// SD of the per-episode success indicator (0/1).
+    pub success_rate_sd: f64,
+    /// Mean procedure time of successful episodes, s (`null` when none succeeded).
+    pub procedure_time_s: Option<f64>,
+    /// Its SD, s.
+    pub procedure_time_s_sd: Option<f64>,
+    /// Number of successful episodes.
+    pub successful_episodes: usize,
+    /// Mean path ratio of unsuccessful episodes, 0–1 (1.0 when every episode succeeded, as
+    /// the paper's tables report 100 ± 0 at 100 % success).
+    pub path_ratio: f64,
+    /// Its SD.
+    pub path_ratio_sd: f64,
+    /// Number of unsuccessful episodes.
+    pub unsuccessful_episodes: usize,
+    /// Mean guidewire tip force over all steps of all episodes, N.
+    pub mean_tip_force_n: f64,
+    /// SD of the tip force over all steps of all episodes, N.
+    pub mean_tip_force_n_sd: f64,
+    /// Largest tip force reading in any episode, N.
+    pub max_tip_force_n: f64,
+    /// Largest tip force over any solver substep, N.
+    pub peak_tip_force_n: f64,
+    /// Mean trajectory length of the guidewire tip, mm.
+    pub trajectory_length_mm: f64,
+    /// Its SD, mm.
+    pub trajectory_length_mm_sd: f64,
+    /// Mean number of steps.
+    pub steps: f64,
+    /// Its SD.
+    pub steps_sd: f64,
+    /// Share of episodes in which a wrong branch was entered, 0–1.
+    pub wrong_branch_rate: f64,
+    /// Number of episodes truncated by a simulator error.
+    pub sim_errors: usize,
+    /// Number of episodes truncated at a vessel end.
+    pub vessel_end_truncations: usize,
+    /// Mean episode return.
+    pub episode_return: f64,
+    /// Its SD.
+    pub episode_return_sd: f64,
+}
+
+/// Mean and sample SD (n − 1; 0 for fewer than two values); `(0, 0)` for none.
+pub fn mean_sd(values: &[f64]) -> (f64, f64) {
+    let n = values.len();
+    if n == 0 {
+        return (0.0, 0.0);
+    }
+    let mean = values.iter().sum::<f64>() / n as f64;
+    if n < 2 {
+        return (mean, 0.0);
+    }
+    let ss: f64 = values.iter().map(|v| (v - mean) * (v - mean)).sum();
+    (mean, (ss / (n - 1) as f64).sqrt())
+}
+
+/// Aggregate episode metrics.
+pub fn summarise(eps: &[EpisodeMetrics]) -> MetricsSummary {
+    let n = eps.len();
+    let col = |f: &dyn Fn(&EpisodeMetrics) -> Option<f64>| -> Vec<f64> {
+        eps.iter().filter_map(f).collect()
+    };
+    let (success_rate, success_rate_sd) =
+        mean_sd(&col(&|e| Some(if e.success { 1.0 } else { 0.0 })));
+    let times = col(&|e| e.procedure_time_s);
+    let ratios = col(&|e| e.path_ratio);
+    let (pt, pt_sd) = mean_sd(&times);
+    let (pr, pr_sd) = if ratios.is_empty() {
+        (1.0, 0.0)
+    } else {
+        mean_sd(&ratios)
+    };
+    // Pool the per-episode force means and squared deviations (Chan et al.'s combination).
+    let total_steps: usize = eps.iter().map(|e| e.steps).sum();
+    let (force_mean, force_sd) = if total_steps == 0 {
+        (0.0, 0.0)
+    } else {
+        let mean = eps
+            .iter()
+            .map(|e| e.mean_tip_force_n * e.steps as f64)
+            .sum::<f64>()
+            / total_steps as f64;
+        let ss: f64 = eps
+            .iter()
+            .map(|e| {
+                let m2 = e.tip_force_sd_n.powi(2) * e.steps.saturating_sub(1) as f64;
+                m2 + e.steps as f64 * (e.mean_tip_force_n - mean).powi(2)
+            })
+            .sum();
+        let sd = if total_steps > 1 {
+            (ss / (total_steps - 1) as f64).sqrt()
+        } else {
+            0.0
+        };
+        (mean, sd)
+    };
+    let (traj, traj_sd) = mean_sd(&col(&|e| Some(e.trajectory_length_mm)));
+    let (steps, steps_sd) = mean_sd(&col(&|e| Some(e.steps as f64)));
+    let (ret, ret_sd) = mean_sd(&col(&|e| Some(e.episode_return)));
+    MetricsSummary {
+        episodes: n,
+        success_rate,
+        success_rate_sd,
+        procedure_time_s: (!times.is_empty()).then_some(pt),
+        procedure_time_s_sd: (!times.is_empty()).then_some(pt_sd),
+        successful_episodes: times.len(),
+        path_ratio: pr,
+        path_ratio_sd: pr_sd,
+        unsuccessful_episodes: n - eps.iter().filter(|e| e.success).count(),
+        mean_tip_force_n: force_mean,
+        mean_tip_force_n_sd: force_sd,
+        max_tip_force_n: eps.iter().map(|e| e.max_tip_force_n).fold(0.0, f64::max),
+        peak_tip_force_n: eps.iter().map(|e| e.peak_tip_force_n).fold(0.0, f64::max),
+        trajectory_length_mm: traj,
+        trajectory_length_mm_sd: traj_sd,
+        steps,
+        steps_sd,
+        wrong_branch_rate: if n == 0 {
+            0.0
+        } else {
+            eps.iter().filter(|e| e.wrong_branch_entered).count() as f64 / n as f64
+        },
+        sim_errors: eps
+            .iter()
+            .filter(|e| e.truncation == Some(TruncationReason::SimError))
+            .count(),
+        vessel_end_truncations: eps
+            .iter()
+            .filter(|e| matches!(e.truncation, Some(TruncationReason::VesselEnd { .. })))
+            .count(),
+        episode_return: ret,
+        episode_return_sd: ret_sd,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::DVec3;
+
+    fn close(a: f64, b: f64) {
+        assert!((a - b).abs() < 1e-12, "{a} vs {b}");
+    }
+
+    fn step(z: f64, f: f64, fmax: f64, path: f64, wrong: bool, r: f64) -> StepRecord {
+        StepRecord {
+            tip_mm: DVec3::new(0.0, 0.0, z),
+            tip_force_n: f,
+            tip_force_max_n: fmax,
+            path_length_mm: path,
+            wrong_branch: wrong,
+            reward: r,
+        }
+    }
+
+    /// Episode A: 3 steps, success. Tip moves 0 → 4 → 10 → 7 (trajectory 4 + 6 + 3 = 13 mm),
+    /// forces 0.1, 0.4, 0.7 N (mean 0.4, SD 0.3), substep peak 0.9 N.
+    fn episode_a() -> EpisodeMetrics {
+        let mut r = EpisodeRecorder::new(7.5, 20.0, DVec3::ZERO);
+        r.record(&step(4.0, 0.1, 0.2, 16.0, false, -0.001));
+        r.record(&step(10.0, 0.4, 0.9, 10.0, true, 0.001));
+        r.record(&step(7.0, 0.7, 0.7, 4.0, false, 1.001));
+        r.finish(true, None)
+    }
+
+    /// Episode B: 2 steps, unsuccessful (max steps): path 50 → 40 → 30 mm (ratio 0.4),
+    /// forces 0.2, 0.2 N.
+    fn episode_b() -> EpisodeMetrics {
+        let mut r = EpisodeRecorder::new(7.5, 50.0, DVec3::ZERO);
+        r.record(&step(1.0, 0.2, 0.2, 40.0, false, 0.005));
+        r.record(&step(2.0, 0.2, 0.3, 30.0, false, 0.005));
+        r.finish(false, Some(TruncationReason::MaxSteps))
+    }
+
+    #[test]
+    fn one_episode_by_hand() {
+        let a = episode_a();
+        assert!(a.success);
+        assert_eq!(a.steps, 3);
+        close(a.procedure_time_s.unwrap(), 0.4); // 3 / 7.5
+        assert_eq!(a.path_ratio, None);
+        close(a.mean_tip_force_n, 0.4);
+        close(a.tip_force_sd_n, 0.3);
+        close(a.max_tip_force_n, 0.7);
+        close(a.peak_tip_force_n, 0.9);
+        close(a.trajectory_length_mm, 13.0);
+        assert!(a.wrong_branch_entered);
+        close(a.episode_return, 1.001);
+        let b = episode_b();
+        assert_eq!(b.procedure_time_s, None);
+        close(b.path_ratio.unwrap(), 0.4);
+        close(b.final_path_length_mm, 30.0);
+        close(b.tip_force_sd_n, 0.0);
+    }
+
+    #[test]
+    fn aggregate_by_hand() {
+        let s = summarise(&[episode_a(), episode_b()]);
+        assert_eq!(s.episodes, 2);
+        close(s.success_rate, 0.5);
+        close(s.success_rate_sd, 0.5f64.sqrt()); // values 1, 0: SD √0.5
+        close(s.procedure_time_s.unwrap(), 0.4);
+        close(s.procedure_time_s_sd.unwrap(), 0.0);
+        close(s.path_ratio, 0.4);
+        assert_eq!((s.successful_episodes, s.unsuccessful_episodes), (1, 1));
+        // Pooled forces 0.1, 0.4, 0.7, 0.2, 0.2: mean 1.6 / 5 = 0.32;
+        // squared deviations 0.0484 + 0.0064 + 0.1444 + 0.0144 + 0.0144 = 0.228; SD √(0.228/4).
+        close(s.mean_tip_force_n, 0.32);
+        assert!((s.mean_tip_force_n_sd - (0.228f64 / 4.0).sqrt()).abs() < 1e-12);
+        close(s.max_tip_force_n, 0.7);
+        close(s.peak_tip_force_n, 0.9);
+        close(s.trajectory_length_mm, 7.5); // (13 + 2) / 2
+        close(s.steps, 2.5);
+        close(s.wrong_branch_rate, 0.5);
+        assert_eq!(s.sim_errors, 0);
+        let json = serde_json::to_value(&s).unwrap();
+        for key in [
+            "episodes",
+            "success_rate",
+            "procedure_time_s",
+            "path_ratio",
+            "mean_tip_force_n",
+            "max_tip_force_n",
+        ] {
+            assert!(json.get(key).is_some(), "missing {key}");
+        }
+    }
+
+    #[test]
+    fn all_successful_gives_path_ratio_one_and_none_gives_null_time() {
+        let s = summarise(&[episode_a(), episode_a()]);
+        close(s.path_ratio, 1.0);
+        close(s.success_rate_sd, 0.0);
+        let s = summarise(&[episode_b()]);
+        assert_eq!(s.procedure_time_s, None);
+        let json = serde_json::to_value(&s).unwrap();
+        assert!(json["procedure_time_s"].is_null());
+        let empty = summarise(&[]);
+        assert_eq!(empty.episodes, 0);
+        close(empty.success_rate, 0.0);
+    }
+}

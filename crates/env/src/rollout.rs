@@ -1,0 +1,125 @@
+//! Running whole episodes with a controller: what evaluation, demonstration recording and
+//! pictures share.
+
+use crate::controller::{Controller, ControllerInput};
+use crate::demo::{DemoEpisodeMeta, DemoStep};
+use crate::env::Env;
+use crate::episode::{EpisodeSpec, ResetInfo, StepOutcome};
+use crate::error::{EnvError, Result};
+use crate::metrics::EpisodeMetrics;
+use crate::sim::Simulator;
+use crate::vec_env::derive_seed;
+
+/// A finished episode: how it started, every state (t = 0 is the reset), its metrics.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EpisodeLog {
+    /// The reset info.
+    pub reset: ResetInfo,
+    /// One record per state, t = 0 first.
+    pub steps: Vec<DemoStep>,
+    /// The metrics.
+    pub metrics: EpisodeMetrics,
+    /// The controller's name.
+    pub controller: String,
+}
+
+impl EpisodeLog {
+    /// The manifest entry for this episode (the file name is assigned by the writer).
+    pub fn meta(&self) -> DemoEpisodeMeta {
+        DemoEpisodeMeta {
+            file: String::new(),
+            case: self.reset.case.clone(),
+            side: self.reset.spec.side,
+            target_index: self.reset.spec.target_index,
+            seed: self.reset.seed,
+            controller: self.controller.clone(),
+            steps: self.metrics.steps,
+            success: self.metrics.success,
+            metrics: self.metrics.clone(),
+        }
+    }
+}
+
+fn record<S: Simulator>(
+    env: &Env<S>,
+    action: Option<[f64; 4]>,
+    out: Option<&StepOutcome>,
+) -> DemoStep {
+    let snap = env.snapshot().expect("an episode is running");
+    let tr = env.tracking().expect("an episode is running");
+    let info = env.reset_info().expect("an episode is running");
+    DemoStep {
+        t: env.steps(),
+        action: action.map(|a| a.map(|x| x.clamp(-1.0, 1.0))),
+        obs: env
+            .last_observation()
+            .expect("an episode is running")
+            .to_vec(),
+        catheter_mm: snap.catheter.tracking_mm,
+        guidewire_mm: snap.guidewire.tracking_mm,
+        catheter_2d_mm: tr.catheter_mm,
+        guidewire_2d_mm: tr.guidewire_mm,
+        target_mm: info.target_mm,
+        target_2d_mm: info.target_2d_mm,
+        tip_force_n: out.map_or(
+            crate::episode::tip_force_reading(snap, env.params().force_sample),
+            |o| o.info.tip_force_n,
+        ),
+        tip_force_max_n: snap.tip_force_max_n,
+        path_length_mm: env.path_length_mm().expect("an episode is running"),
+        reward: out.map(|o| o.info.reward_terms),
+        terminated: out.is_some_and(|o| o.terminated),
+        truncated: out.is_some_and(|o| o.truncated),
+    }
+}
+
+/// Run one episode to its end. With `spec`, the episode is `spec`; otherwise it is drawn
+/// from `seed`. The controller is reset with a seed derived from `seed`.
+pub fn run_episode<S: Simulator>(
+    env: &mut Env<S>,
+    controller: &mut dyn Controller,
+    spec: Option<EpisodeSpec>,
+    seed: u64,
+) -> Result<EpisodeLog> {
+    let (_, reset) = match spec {
+        Some(s) => env.reset_to(s)?,
+        None => env.reset(Some(seed))?,
+    };
+    controller.reset(derive_seed(seed, 0x00c0_0117_0113));
+    let mut steps = vec![record(env, None, None)];
+    loop {
+        let action = {
+            let (Some(obs), Some(snapshot), Some(course), Some(cd)) = (
+                env.last_observation(),
+                env.snapshot(),
+                env.course(),
+                env.case_data(),
+            ) else {
+                return Err(EnvError::NotReset);
+            };
+            controller.act(&ControllerInput {
+                obs,
+                snapshot,
+                course,
+                centerlines: &cd.centerlines,
+                params: env.params(),
+                step: env.steps(),
+            })
+        };
+        let out = env.step(&action)?;
+        steps.push(record(env, Some(action), Some(&out)));
+        if out.done() {
+            break;
+        }
+    }
+    let metrics = env
+        .episode_metrics()
+        .cloned()
+        .expect("a finished episode has metrics");
+    Ok(EpisodeLog {
+        reset,
+        steps,
+        metrics,
+        controller: controller.name().to_string(),
+    })
+}
