@@ -41,8 +41,8 @@
 //! At reset the "previous" points equal the current ones and the previous action is zero.
 //! [`observation_layout`] gives the same table per element.
 //!
-//! # Rewards ([`RewardKind`], module docs of [`reward`])
-//! R1 = −0.005 − 0.001·Δpathlength + 1.0·[success]; R2 = learned ([`RewardModel`]);
+//! # Rewards ([`RewardKind`], the [`reward`](mod@reward) module)
+//! R1 = −0.005 − 0.001·Δpathlength + 1.0 on success; R2 = learned ([`RewardModel`]);
 //! R3 = R1 + 0.001·R2; R4/R5/R6 = R1/R2/R3 − 0.01·(‖P‖ − 0.85 N) when ‖P‖ > 0.85 N.
 //!
 //! # Parts
