@@ -1,0 +1,621 @@
+//! The internal carotid artery: landmarks, the shape knob, and the tortuosity solve.
+//!
+//! Built in a side-local frame (ℓ, y, z): ℓ is the distance from the midline (lateral
+//! positive), y and z are LPS (posterior, superior). The caller mirrors ℓ onto ±x.
+
+use glam::{DQuat, DVec3};
+
+use super::curves::{catmull_rom, cumulative, perpendicular, resample, resample_with, smoothstep};
+use super::{Draw, GeneratorParams, SideDraws, SiphonShape};
+use crate::error::{AnatomyError, Result};
+use crate::morphometry::tortuosity;
+use crate::tree::{IcaSegment, SegmentMark};
+
+/// Smallest ICA tortuosity the generator accepts as a request.
+pub const MIN_TORTUOSITY: f64 = 1.02;
+/// Largest ICA tortuosity the generator accepts as a request.
+pub const MAX_TORTUOSITY: f64 = 2.5;
+
+/// Cervical coil amplitude per unit of knob above 1, mm.
+const COIL_MM_PER_KNOB: f64 = 5.0;
+/// How much deeper the petrous and siphon curves get as the knob goes from 1 to 2.
+const SIPHON_GAIN_ABOVE_ONE: f64 = 0.15;
+/// The origin radius eases to the cavernous radius over this arc length at most, mm (the
+/// carotid bulb and the proximal cervical ICA).
+const BULB_MM: f64 = 60.0;
+/// The cavernous-to-terminus taper is applied over at most this length, mm (the
+/// literature's 33 ± 6 mm), so long siphons do not get over-wide.
+const TAPER_SPAN_MM: f64 = 33.0;
+/// Length over which the cervical ICA is turned back to its natural orientation below the
+/// skull base, mm (a gentle bend; see [`shaped`]).
+const REALIGN_MM: f64 = 25.0;
+/// Fraction of the skull base's horizontal drift (caused by the changed turns) that is
+/// undone; see [`shaped`]. 1 would keep the neck exactly in place but leave no room for
+/// straight ICAs (tortuosity below ≈1.15); 0 lets a straight ICA's neck drift ≈35 mm forward.
+const SKULL_BASE_RESTORE: f64 = 0.5;
+/// Bends of the natural course are widened to at least this many lumen radii (so that
+/// even at the largest curvature gain, 1.15, they stay above 1.35 radii).
+const NATURAL_MIN_BEND: f64 = 1.6;
+/// Iteration cap of the bend relaxation (it typically needs a few dozen).
+const RELAX_MAX_ITERATIONS: usize = 400;
+/// Dense sampling step of the natural course, mm.
+const DENSE_STEP_MM: f64 = 0.5;
+/// The last part of the ICA that keeps its natural shape whatever the knob (the
+/// supraclinoid segment, so the terminus geometry is stable): weight ramps over
+/// [S − END_KEEP_FROM, S − END_KEEP_TO] of the natural length S.
+const END_KEEP_FROM_MM: f64 = 20.0;
+const END_KEEP_TO_MM: f64 = 8.0;
+
+/// Siphon landmark templates (dy, dz) in mm relative to the clinoid point (C6 start),
+/// ordered from distal (just below the clinoid: the anterior genu) to proximal (the top of
+/// the posterior bend, where the ascending cavernous segment turns forward). The petrous
+/// apex (foramen lacerum) lies [`LACERUM_BELOW_BEND`] below the last point.
+fn siphon_template(shape: SiphonShape) -> &'static [(f64, f64)] {
+    match shape {
+        SiphonShape::U => &[
+            (-5.0, -2.5),
+            (-6.5, -6.0),
+            (-4.5, -9.5),
+            (1.0, -11.0),
+            (7.0, -11.0),
+            (11.0, -12.5),
+        ],
+        SiphonShape::V => &[
+            (-4.5, -3.0),
+            (-5.5, -6.5),
+            (-1.0, -10.0),
+            (4.5, -13.0),
+            (9.0, -15.5),
+        ],
+        SiphonShape::C => &[
+            (-5.5, -2.0),
+            (-8.0, -6.0),
+            (-7.0, -11.0),
+            (-2.5, -14.5),
+            (3.5, -16.0),
+            (9.0, -16.5),
+        ],
+        SiphonShape::S => &[
+            (-5.0, -2.5),
+            (-6.5, -6.5),
+            (-3.0, -9.5),
+            (2.0, -8.5),
+            (6.0, -10.5),
+            (7.5, -14.5),
+            (11.0, -17.0),
+        ],
+    }
+}
+
+/// Offset (dy, dz) of the petrous apex from the last siphon landmark, mm: the ascending
+/// cavernous segment rises about 7 mm from the foramen lacerum to the posterior bend.
+const LACERUM_BELOW_BEND: (f64, f64) = (1.5, -7.0);
+
+/// Random draws for one ICA (side-local frame, mm).
+#[derive(Clone, Debug)]
+pub(crate) struct IcaDraws {
+    terminus: DVec3,
+    supraclinoid_dir: DVec3,
+    supraclinoid_len: f64,
+    siphon_scale: f64,
+    siphon_jitter: [(f64, f64); 8],
+    lacerum_ell: f64,
+    lacerum_dy: f64,
+    lacerum_dz: f64,
+    petrous_h_len: f64,
+    petrous_h_dir: DVec3,
+    petrous_v_len: f64,
+    cervical_len: f64,
+    origin_dl: f64,
+    origin_dy: f64,
+    cervical_jitter: [(f64, f64); 2],
+    coil_phase: f64,
+    coil_turns: f64,
+    coil_right_handed: bool,
+}
+
+impl IcaDraws {
+    pub(crate) fn draw(d: &mut Draw, params: &GeneratorParams) -> Self {
+        let terminus = DVec3::new(
+            d.normal(13.0, 1.0, 11.0, 15.0),
+            d.normal(0.0, 1.5, -3.0, 3.0),
+            d.normal(0.0, 1.0, -2.0, 2.0),
+        );
+        let supraclinoid_dir = DVec3::new(
+            d.normal(0.3, 0.08, 0.1, 0.5),
+            d.normal(0.35, 0.1, 0.1, 0.6),
+            0.88,
+        )
+        .normalize();
+        let supraclinoid_len = d.normal(12.0, 2.0, 9.0, 16.0);
+        let siphon_scale = d.normal(1.3, 0.1, 1.1, 1.5);
+        let mut siphon_jitter = [(0.0, 0.0); 8];
+        for j in &mut siphon_jitter {
+            *j = (d.normal(0.0, 0.5, -1.0, 1.0), d.normal(0.0, 0.5, -1.0, 1.0));
+        }
+        let lacerum_ell = d.normal(12.5, 1.0, 10.5, 14.5);
+        let lacerum_dy = d.normal(0.0, 1.0, -1.5, 1.5);
+        let lacerum_dz = d.normal(0.0, 1.0, -2.0, 2.0);
+        let petrous_h_len = d.normal(20.0, 2.5, 15.0, 25.0);
+        let petrous_h_dir = DVec3::new(
+            0.65 + d.normal(0.0, 0.08, -0.15, 0.15),
+            0.72 + d.normal(0.0, 0.08, -0.15, 0.15),
+            -0.2 + d.normal(0.0, 0.05, -0.1, 0.1),
+        )
+        .normalize();
+        let petrous_v_len = d.normal(12.0, 2.0, 8.0, 16.0);
+        let mean = params.cervical_length_mm;
+        let cervical_len = d.normal(mean, 10.0, mean - 20.0, mean + 25.0);
+        let origin_dl = d.normal(-2.0, 2.0, -6.0, 2.0);
+        let origin_dy = d.normal(-4.0, 3.0, -10.0, 2.0);
+        let mut cervical_jitter = [(0.0, 0.0); 2];
+        for j in &mut cervical_jitter {
+            *j = (d.normal(0.0, 2.0, -4.0, 4.0), d.normal(0.0, 2.0, -4.0, 4.0));
+        }
+        IcaDraws {
+            terminus,
+            supraclinoid_dir,
+            supraclinoid_len,
+            siphon_scale,
+            siphon_jitter,
+            lacerum_ell,
+            lacerum_dy,
+            lacerum_dz,
+            petrous_h_len,
+            petrous_h_dir,
+            petrous_v_len,
+            cervical_len,
+            origin_dl,
+            origin_dy,
+            cervical_jitter,
+            coil_phase: d.uniform(0.0, std::f64::consts::TAU),
+            coil_turns: d.uniform(1.0, 1.5),
+            coil_right_handed: d.chance(0.5),
+        }
+    }
+}
+
+/// The natural course and everything the knob needs, precomputed.
+struct Natural {
+    /// Dense natural centerline, side-local frame, mm.
+    points: Vec<DVec3>,
+    /// Lumen radius at each dense point, mm.
+    radii: Vec<f64>,
+    /// Arc length of each dense point, mm.
+    arc: Vec<f64>,
+    /// Length of segment j (points j → j + 1), mm.
+    steps: Vec<f64>,
+    /// Turn from segment j to j + 1: angle (rad) and axis in the segments' parallel-transport
+    /// frame (frame-independent, see [`shaped`]).
+    turns: Vec<(f64, DVec3)>,
+    /// Orientation of the last segment's parallel-transport frame (x axis = tangent).
+    end_frame: DQuat,
+    /// Orientation of the natural frame at the skull base (petrous start).
+    skull_base_frame: DQuat,
+    /// Weight in [0, 1] (per turn) that keeps the natural shape near the terminus.
+    keep: Vec<f64>,
+    /// Cervical coil envelope and phase (rad) at each point (envelope 0 outside the coil).
+    coil: Vec<(f64, f64)>,
+    /// Dense indices where the petrous, cavernous and supraclinoid segments start.
+    marks: [usize; 3],
+    /// +1 or −1: the coil's winding sense.
+    coil_handedness: f64,
+}
+
+/// Circumradius of three points, mm (infinite when collinear).
+fn circumradius(a: DVec3, b: DVec3, c: DVec3) -> f64 {
+    let area2 = (b - a).cross(c - a).length();
+    if area2 < 1e-12 {
+        f64::INFINITY
+    } else {
+        a.distance(b) * b.distance(c) * c.distance(a) / (2.0 * area2)
+    }
+}
+
+/// Relax a ≈1 mm polyline where its bend radius (over ±2 points) is below `r_min[i]`:
+/// local Laplacian smoothing until every bend is wide enough (end points fixed).
+fn relax(mut pts: Vec<DVec3>, r_min: &[f64]) -> Vec<DVec3> {
+    let n = pts.len();
+    let m = 2;
+    let mut flag = vec![false; n];
+    for _ in 0..RELAX_MAX_ITERATIONS {
+        flag.iter_mut().for_each(|f| *f = false);
+        let mut any = false;
+        for i in m..n.saturating_sub(m) {
+            let r = circumradius(pts[i - m], pts[i], pts[i + m]).min(circumradius(
+                pts[i - 1],
+                pts[i],
+                pts[i + 1],
+            ));
+            if r < r_min[i] {
+                any = true;
+                flag[i - m..=i + m].iter_mut().for_each(|f| *f = true);
+            }
+        }
+        if !any {
+            break;
+        }
+        let old = pts.clone();
+        for j in 1..n - 1 {
+            if flag[j] {
+                pts[j] = old[j] + ((old[j - 1] + old[j + 1]) * 0.5 - old[j]) * 0.5;
+            }
+        }
+    }
+    pts
+}
+
+/// The ICA radius profile at arc length `s` of a course of length `len` whose cavernous
+/// segment starts at `s_cav`: `r0` at the origin easing to the cavernous radius within
+/// [`BULB_MM`], then a linear taper to `r_end` (the MCA radius) at the terminus.
+fn radius_at(s: f64, len: f64, s_cav: f64, r0: f64, r_end: f64, taper: f64) -> f64 {
+    let r_cav =
+        (r_end + taper * (len - s_cav).min(TAPER_SPAN_MM)).clamp(r0.min(r_end), r0.max(r_end));
+    if s <= s_cav {
+        r0 + (r_cav - r0) * smoothstep(s / s_cav.min(BULB_MM))
+    } else {
+        r_cav + (r_end - r_cav) * ((s - s_cav) / (len - s_cav)).clamp(0.0, 1.0)
+    }
+}
+
+fn natural(sd: &SideDraws, taper: f64) -> Natural {
+    let a = &sd.ica;
+    let t = a.terminus;
+    let c6 = t - a.supraclinoid_dir * a.supraclinoid_len;
+    let template = siphon_template(sd.siphon_shape);
+    let n = template.len();
+    let (last_dy, last_dz) = template[n - 1];
+    let la = DVec3::new(
+        a.lacerum_ell,
+        c6.y + a.siphon_scale * last_dy + LACERUM_BELOW_BEND.0 + a.lacerum_dy,
+        c6.z + a.siphon_scale * last_dz + LACERUM_BELOW_BEND.1 + a.lacerum_dz,
+    );
+    let siphon: Vec<DVec3> = template
+        .iter()
+        .enumerate()
+        .map(|(i, (dy, dz))| {
+            let f = (i + 1) as f64 / (n + 1) as f64;
+            let ell = c6.x + 0.5 + f * (la.x - c6.x - 0.5);
+            let (jy, jz) = a.siphon_jitter[i];
+            DVec3::new(
+                ell,
+                c6.y + a.siphon_scale * dy + 0.4 * jy,
+                c6.z + a.siphon_scale * dz + 0.4 * jz,
+            )
+        })
+        .collect();
+    let gp = la + a.petrous_h_dir * a.petrous_h_len;
+    let sb = gp + DVec3::new(0.5, 1.0, -a.petrous_v_len);
+    let o = sb + DVec3::new(a.origin_dl, a.origin_dy, -0.99 * a.cervical_len);
+    let cj = a.cervical_jitter;
+    let c1 = sb + (o - sb) * (2.0 / 3.0) + DVec3::new(cj[0].0, cj[0].1, 0.0);
+    let c2 = sb + (o - sb) * (1.0 / 3.0) + DVec3::new(cj[1].0, cj[1].1, 0.0);
+
+    let mut ctrl = vec![o - (c1 - o).normalize() * 10.0, o, c1, c2, sb, gp, la];
+    ctrl.extend(siphon.iter().rev());
+    ctrl.push(c6);
+    ctrl.push(t);
+    ctrl.push(t + a.supraclinoid_dir * 10.0);
+    // Stage 1: a ≈1 mm spline through the landmarks; cmarks[k] is the index of ctrl[k + 1]
+    // (o = 0, c1, c2, sb = 3, gp, la = 5, …, c6 = second to last).
+    let (coarse, cmarks) = catmull_rom(&ctrl, 1.0);
+    let coarse_marks = [cmarks[3], cmarks[5], cmarks[cmarks.len() - 2]];
+    // Stage 2: widen any bend tighter than NATURAL_MIN_BEND lumen radii.
+    let cum = cumulative(&coarse);
+    let len = *cum.last().unwrap();
+    let s_cav = cum[coarse_marks[1]];
+    let (r0, r_end) = (sd.ica_radius_mm, sd.mca_radius_mm);
+    let r_min: Vec<f64> = cum
+        .iter()
+        .map(|s| NATURAL_MIN_BEND * radius_at(*s, len, s_cav, r0, r_end, taper))
+        .collect();
+    let relaxed = relax(coarse, &r_min);
+    // Stage 3: a dense spline through the relaxed points.
+    let k = relaxed.len();
+    let mut ctrl = Vec::with_capacity(k + 2);
+    ctrl.push(relaxed[0] * 2.0 - relaxed[1]);
+    ctrl.extend_from_slice(&relaxed);
+    ctrl.push(relaxed[k - 1] * 2.0 - relaxed[k - 2]);
+    let (points, dmarks) = catmull_rom(&ctrl, DENSE_STEP_MM);
+    let marks = coarse_marks.map(|m| dmarks[m]);
+
+    let cum = cumulative(&points);
+    let total = *cum.last().unwrap();
+    let s_cav = cum[marks[1]];
+    let radii = cum
+        .iter()
+        .map(|s| radius_at(*s, total, s_cav, r0, r_end, taper))
+        .collect();
+    let steps: Vec<f64> = points.windows(2).map(|w| w[0].distance(w[1])).collect();
+    let tangents: Vec<DVec3> = points
+        .windows(2)
+        .map(|w| (w[1] - w[0]) / w[0].distance(w[1]))
+        .collect();
+    // Parallel-transport frames along the segments, and each turn's axis in them.
+    let mut frame = DQuat::from_rotation_arc(DVec3::X, tangents[0]);
+    let mut turns = Vec::with_capacity(tangents.len().saturating_sub(1));
+    let mut skull_base_frame = frame;
+    for (j, w) in tangents.windows(2).enumerate() {
+        if j == marks[0] {
+            skull_base_frame = frame;
+        }
+        let axis = w[0].cross(w[1]);
+        let angle = axis.length().atan2(w[0].dot(w[1]));
+        if axis.length() < 1e-12 {
+            turns.push((0.0, DVec3::Y));
+            continue;
+        }
+        let axis = axis.normalize();
+        turns.push((angle, frame.inverse() * axis));
+        frame = (DQuat::from_axis_angle(axis, angle) * frame).normalize();
+    }
+    // Keep the natural curvature near the terminus and below the skull base (the cervical
+    // segment keeps its shape; only its coil changes).
+    let s_sb = cum[marks[0]];
+    let keep = cum[1..cum.len() - 1]
+        .iter()
+        .map(|s| {
+            let end =
+                smoothstep((s - (total - END_KEEP_FROM_MM)) / (END_KEEP_FROM_MM - END_KEEP_TO_MM));
+            let neck = smoothstep((s_sb - s) / 5.0);
+            end.max(neck)
+        })
+        .collect();
+    // Helical coil over [25 mm, skull base − 8 mm] of the cervical segment.
+    let (sa, sbm) = (25.0, cum[marks[0]] - 8.0);
+    let coil = cum
+        .iter()
+        .map(|s| {
+            if sbm <= sa || *s <= sa || *s >= sbm {
+                return (0.0, 0.0);
+            }
+            let v = (s - sa) / (sbm - sa);
+            let env = (std::f64::consts::PI * v).sin().powi(2);
+            (env, std::f64::consts::TAU * a.coil_turns * v + a.coil_phase)
+        })
+        .collect();
+    Natural {
+        points,
+        radii,
+        arc: cum,
+        steps,
+        turns,
+        end_frame: frame,
+        skull_base_frame,
+        keep,
+        coil,
+        marks,
+        coil_handedness: if a.coil_right_handed { 1.0 } else { -1.0 },
+    }
+}
+
+/// Curvature gain at knob `k`: `k` up to 1, then up to [`SIPHON_GAIN_ABOVE_ONE`] more
+/// between knob 1 and 2.
+fn curvature_gain(k: f64) -> f64 {
+    if k <= 1.0 {
+        k
+    } else {
+        1.0 + SIPHON_GAIN_ABOVE_ONE * (k - 1.0).min(1.0)
+    }
+}
+
+/// The dense ICA for knob `k`.
+///
+/// Every turn of the natural course is scaled by the curvature gain (blended back to 1 near
+/// the terminus) and the course is re-integrated from the terminus backward in its
+/// parallel-transport frame: arc length is kept, curvature is scaled exactly (so a flatter
+/// ICA never gets a tighter bend), and the terminus and its tangent never move. Below the
+/// skull base the cervical segment keeps its natural shape and is turned back to its
+/// natural orientation; a smooth displacement then undoes [`SKULL_BASE_RESTORE`] of the
+/// skull base's horizontal drift. Above knob 1 a cervical coil of amplitude
+/// (k − 1) × [`COIL_MM_PER_KNOB`] is added.
+fn shaped(nat: &Natural, k: f64) -> Vec<DVec3> {
+    let g = curvature_gain(k);
+    let n = nat.points.len();
+    let mut pts = vec![DVec3::ZERO; n];
+    pts[n - 1] = nat.points[n - 1];
+    let mut frame = nat.end_frame;
+    pts[n - 2] = pts[n - 1] - (frame * DVec3::X) * nat.steps[n - 2];
+    let sb = nat.marks[0];
+    let fix_steps = ((REALIGN_MM / DENSE_STEP_MM).round() as usize).clamp(1, sb.max(1));
+    let mut fix = DQuat::IDENTITY;
+    for j in (0..n - 2).rev() {
+        // Turn j goes from segment j to segment j + 1; undo it (scaled) to get segment j.
+        let (angle, local_axis) = nat.turns[j];
+        if angle != 0.0 {
+            let e = nat.keep[j];
+            let w = g + (1.0 - g) * e;
+            let axis = frame * local_axis;
+            frame = (DQuat::from_axis_angle(axis, -w * angle) * frame).normalize();
+        }
+        if j == sb {
+            // The scaled turns above the skull base changed the direction the course arrives
+            // from; turn it back gradually over REALIGN_MM so the cervical ICA keeps its
+            // natural orientation (the neck stays below the skull base).
+            let (axis, angle) = (nat.skull_base_frame * frame.inverse()).to_axis_angle();
+            fix = DQuat::from_axis_angle(axis, angle / fix_steps as f64);
+        }
+        if j < sb && j + fix_steps >= sb {
+            frame = (fix * frame).normalize();
+        }
+        pts[j] = pts[j + 1] - (frame * DVec3::X) * nat.steps[j];
+    }
+    // The changed turns also moved the skull base; slide it back horizontally to its
+    // natural place (its height may change: that is where the length goes) with a smooth
+    // displacement that fades out toward the terminus (whose last part is fixed), so the
+    // neck stays lateral to and behind the terminus as in the natural course.
+    let shift =
+        (nat.points[sb] - pts[sb]) * DVec3::new(SKULL_BASE_RESTORE, SKULL_BASE_RESTORE, 0.0);
+    let (s_sb, s_keep) = (nat.arc[sb], nat.arc[n - 1] - END_KEEP_FROM_MM);
+    for (p, s) in pts.iter_mut().zip(&nat.arc) {
+        let f = if *s <= s_sb {
+            1.0
+        } else {
+            1.0 - smoothstep((s - s_sb) / (s_keep - s_sb).max(1.0))
+        };
+        *p += shift * f;
+    }
+    let amp = (k - 1.0).max(0.0) * COIL_MM_PER_KNOB;
+    if amp > 0.0 {
+        let axis = (pts[nat.marks[0]] - pts[0]).normalize();
+        let e1 = perpendicular(DVec3::X, axis);
+        let e2 = axis.cross(e1) * nat.coil_handedness;
+        for (p, (env, ph)) in pts.iter_mut().zip(&nat.coil) {
+            if *env > 0.0 {
+                *p += (e1 * ph.cos() + e2 * ph.sin()) * (amp * env);
+            }
+        }
+    }
+    pts
+}
+
+/// An ICA built for one side (side-local frame).
+pub(crate) struct BuiltIca {
+    pub points: Vec<DVec3>,
+    pub radii: Vec<f64>,
+    pub segments: Vec<SegmentMark>,
+    /// Point spacing used, mm.
+    pub spacing_mm: f64,
+    pub knob: f64,
+    pub target_tortuosity: f64,
+}
+
+fn tortuosity_at(nat: &Natural, k: f64, spacing: f64) -> f64 {
+    let (pts, _) = resample(&shaped(nat, k), spacing, 2);
+    tortuosity(&pts).unwrap_or(f64::INFINITY)
+}
+
+/// The solve stops when the tortuosity is within this of the target.
+const SOLVE_TOLERANCE: f64 = 1e-6;
+
+/// Knob values scanned to bracket the target before bisection.
+const KNOB_GRID: [f64; 14] = [
+    0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0, 1.25, 1.5, 2.0, 3.0, 4.0, 5.0,
+];
+
+/// Solve the knob for `target` by a bracketing scan and bisection. Returns the knob, or the
+/// reachable range when the target lies outside it.
+fn solve_knob(nat: &Natural, target: f64, spacing: f64) -> std::result::Result<f64, (f64, f64)> {
+    let ts: Vec<f64> = KNOB_GRID
+        .iter()
+        .map(|k| tortuosity_at(nat, *k, spacing))
+        .collect();
+    let lo = ts.iter().cloned().fold(f64::INFINITY, f64::min);
+    let hi = ts.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+    let Some(i) = (0..ts.len() - 1)
+        .find(|&i| ts[i].min(ts[i + 1]) <= target && target <= ts[i].max(ts[i + 1]))
+    else {
+        return Err((lo, hi));
+    };
+    // Illinois (modified regula falsi) on f(k) = T(k) − target within the bracket.
+    let (mut a, mut b) = (KNOB_GRID[i], KNOB_GRID[i + 1]);
+    let (mut fa, mut fb) = (ts[i] - target, ts[i + 1] - target);
+    let mut side = 0;
+    for _ in 0..60 {
+        if fa.abs() < SOLVE_TOLERANCE {
+            return Ok(a);
+        }
+        if fb.abs() < SOLVE_TOLERANCE {
+            return Ok(b);
+        }
+        let m = (a * fb - b * fa) / (fb - fa);
+        let fm = tortuosity_at(nat, m, spacing) - target;
+        if (fm > 0.0) == (fb > 0.0) {
+            b = m;
+            fb = fm;
+            if side == -1 {
+                fa *= 0.5;
+            }
+            side = -1;
+        } else {
+            a = m;
+            fa = fm;
+            if side == 1 {
+                fb *= 0.5;
+            }
+            side = 1;
+        }
+    }
+    Ok(if fa.abs() < fb.abs() { a } else { b })
+}
+
+/// Build one ICA: solve the knob for the side's target tortuosity, resample, set radii and
+/// segment marks.
+pub(crate) fn build_ica(
+    sd: &SideDraws,
+    params: &GeneratorParams,
+    spacing: f64,
+) -> Result<BuiltIca> {
+    let nat = natural(sd, params.ica_taper_mm_per_mm);
+    let knob = match solve_knob(&nat, sd.target_tortuosity, spacing) {
+        Ok(k) => k,
+        Err((lo, hi)) if !sd.target_is_asked => {
+            // A drawn (not asked) target outside this anatomy's range: take the nearest end.
+            let t = sd.target_tortuosity.clamp(lo + 1e-9, hi - 1e-9);
+            solve_knob(&nat, t, spacing).unwrap_or(1.0)
+        }
+        Err((lo, hi)) => {
+            return Err(AnatomyError::Param {
+                name: "ica_tortuosity",
+                message: format!(
+                    "{}ICA tortuosity {} is unreachable for this seed's anatomy \
+                     (reachable: {lo:.3} to {hi:.3}); try another seed or target",
+                    sd.side.letter(),
+                    sd.target_tortuosity
+                ),
+            })
+        }
+    };
+    let dense = shaped(&nat, knob);
+    let index: Vec<f64> = (0..dense.len()).map(|i| i as f64).collect();
+    let (points, at, h) = resample_with(&dense, &index, spacing);
+    let n = points.len();
+    // Radii come from the natural course (they do not depend on the knob).
+    let mut radii: Vec<f64> = at
+        .iter()
+        .map(|x| {
+            let i = (x.floor() as usize).min(nat.radii.len() - 2);
+            let f = x - i as f64;
+            nat.radii[i] * (1.0 - f) + nat.radii[i + 1] * f
+        })
+        .collect();
+    radii[n - 1] = sd.mca_radius_mm;
+    radii[0] = sd.ica_radius_mm;
+    let mark = |m: usize| {
+        at.iter()
+            .position(|x| *x >= m as f64)
+            .unwrap_or(n - 2)
+            .clamp(1, n - 2)
+    };
+    let segments = vec![
+        SegmentMark {
+            segment: IcaSegment::Cervical,
+            start_point: 0,
+        },
+        SegmentMark {
+            segment: IcaSegment::Petrous,
+            start_point: mark(nat.marks[0]),
+        },
+        SegmentMark {
+            segment: IcaSegment::Cavernous,
+            start_point: mark(nat.marks[1]),
+        },
+        SegmentMark {
+            segment: IcaSegment::Supraclinoid,
+            start_point: mark(nat.marks[2]),
+        },
+    ];
+    let reached = tortuosity(&points).unwrap_or(f64::NAN);
+    Ok(BuiltIca {
+        points,
+        radii,
+        segments,
+        spacing_mm: h,
+        knob,
+        target_tortuosity: if sd.target_is_asked {
+            sd.target_tortuosity
+        } else {
+            reached
+        },
+    })
+}
