@@ -12,6 +12,10 @@
 //! [0, 2π), replaced by 0 when `random_initial_rotation` is off), height scale and width
 //! scale (uniform in their ranges, replaced by 1 when augmentation is off). All six draws
 //! happen whatever the settings, so changing one setting does not shift the others.
+//!
+//! Augmentation scales the episode's case with `anatomy::scale` (height = z, width = x,
+//! about the centre of the centerlines' bounding box; radii unchanged) and re-indexes it;
+//! insertion point and targets move with it.
 
 use std::path::Path;
 use std::sync::Arc;
@@ -160,12 +164,6 @@ impl<S: Simulator> Env<S> {
                 ),
             ));
         }
-        if params.augmentation.enabled {
-            return Err(EnvError::param(
-                "augmentation.enabled",
-                "augmentation needs anatomy::augment, which has not landed yet",
-            ));
-        }
         let target_indices = params.targets.indices()?;
         let mut usable_sides = Vec::with_capacity(cases.len());
         for cd in &cases.cases {
@@ -273,7 +271,7 @@ impl<S: Simulator> Env<S> {
         if self.params.reward.needs_model() && self.reward_model.is_none() {
             return Err(EnvError::MissingRewardModel(self.params.reward.name()));
         }
-        let case = self
+        let base = self
             .cases
             .cases
             .get(spec.case_index)
@@ -288,12 +286,17 @@ impl<S: Simulator> Env<S> {
                     ),
                 )
             })?;
-        if (spec.height_scale, spec.width_scale) != (1.0, 1.0) {
-            return Err(EnvError::param(
-                "height_scale/width_scale",
-                "augmentation needs anatomy::augment, which has not landed yet",
-            ));
-        }
+        // Augmentation: this episode's case is the base case scaled in height (z) and width
+        // (x) about its centre (anatomy::scale), re-indexed.
+        let case = if (spec.height_scale, spec.width_scale) == (1.0, 1.0) {
+            base
+        } else {
+            Arc::new(CaseData::new(anatomy::scale(
+                &base.case,
+                spec.height_scale,
+                spec.width_scale,
+            )?)?)
+        };
         let name = case.case.name.clone();
         let insertion = *case
             .case

@@ -26,7 +26,7 @@
 //! Positions are the 3D tracking points projected by [`EnvParams::projection`] (default
 //! anterior–posterior: x' = x, y' = z), then normalised as
 //! `clip((x' − x'_ins) / position_scale_mm, −1, 1)` where x'_ins is the projected insertion
-//! point and `position_scale_mm` = 150 mm by default. p1 is the tip, p2 and p3 lie 2 mm and
+//! point and `position_scale_mm` = 250 mm by default. p1 is the tip, p2 and p3 lie 2 mm and
 //! 4 mm proximal along the device.
 //!
 //! | index | meaning | unit before normalisation |

@@ -57,7 +57,8 @@ pub struct EnvParams {
     pub projection: ProjectionParams,
     /// Image-plane distance that maps to 1.0 in the observation, mm (positions are taken
     /// relative to the projected insertion point, divided by this, and clipped to [−1, 1]).
-    /// Default: 150.
+    /// Default: 250 (targets of the built-in cases lie 90–165 mm from the insertion point in
+    /// the AP image, up to 212 mm when scaled by 1.3, so nothing on the route is clipped).
     pub position_scale_mm: f64,
     /// The guidewire tip counts as being in a wrong branch when its nearest centerline point
     /// lies on a branch off the route to the target, at least this far (arc length) from
@@ -86,7 +87,7 @@ impl Default for EnvParams {
             random_initial_rotation: true,
             tracking_spacing_mm: 2.0,
             projection: ProjectionParams::default(),
-            position_scale_mm: 150.0,
+            position_scale_mm: 250.0,
             wrong_branch_margin_mm: 3.0,
             dead_end_margin_mm: 1.0,
         }

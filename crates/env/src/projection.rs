@@ -5,25 +5,24 @@
 //! millimetres in the image plane, so speeds and curvatures look the same in every case.
 //! The C-arm angles are the clinical ones (LAO/RAO, cranial/caudal).
 
+use anatomy::Projection;
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{EnvError, Result};
 
-/// C-arm orientation. Both angles 0 is the anterior–posterior view, which keeps (x, z):
-/// x' = x (toward the patient's left is image right), y' = z (superior is image up).
-///
-/// Construction: the viewing direction starts as +y (anterior → posterior). It is turned
-/// about +z by `lao_deg` toward +x (so 90° LAO is a lateral view keeping (−y, z)), then
-/// tilted toward +z by `cranial_deg`. The image axes are u = horizontal, perpendicular to
-/// the viewing direction d: u = (cos a, −sin a, 0) for LAO angle a; and v = u × d.
+/// C-arm orientation, in degrees for config files; the geometry is anatomy's
+/// [`anatomy::Projection`] (its module documents the display convention), so observations
+/// and pictures use the same projection. Both angles 0 is the anterior–posterior view, which
+/// keeps (x, z): x' = x (toward the patient's left is image right), y' = z (superior is up);
+/// `lao_deg = 90` is the left lateral view, keeping (y, z).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ProjectionParams {
     /// Left anterior oblique angle, degrees (negative = right anterior oblique), in
     /// [−180, 180]. Default: 0.
     pub lao_deg: f64,
-    /// Cranial angulation, degrees (negative = caudal), in [−90, 90] exclusive. Default: 0.
+    /// Cranial angulation, degrees (negative = caudal), in (−90, 90). Default: 0.
     pub cranial_deg: f64,
 }
 
@@ -66,21 +65,14 @@ impl ProjectionParams {
         Ok(())
     }
 
-    /// Image axes (u = image right, v = image up) and viewing direction d (source toward
-    /// detector), unit vectors in the world frame, with u × v = −d.
-    pub fn axes(&self) -> (DVec3, DVec3, DVec3) {
-        let (sa, ca) = self.lao_deg.to_radians().sin_cos();
-        let (sb, cb) = self.cranial_deg.to_radians().sin_cos();
-        let d = DVec3::new(sa * cb, ca * cb, sb);
-        let u = DVec3::new(ca, -sa, 0.0);
-        let v = u.cross(d);
-        (u, v, d)
+    /// The same view as anatomy's render layer sees it.
+    pub fn to_projection(&self) -> Projection {
+        Projection::c_arm(self.lao_deg.to_radians(), self.cranial_deg.to_radians())
     }
 
     /// Project a world point (mm) to image coordinates (x', y') in mm.
     pub fn project(&self, p_mm: DVec3) -> [f64; 2] {
-        let (u, v, _) = self.axes();
-        [p_mm.dot(u), p_mm.dot(v)]
+        self.to_projection().project(p_mm)
     }
 }
 
@@ -102,13 +94,13 @@ mod tests {
     fn lao_90_is_lateral_and_axes_are_orthonormal() {
         let p = ProjectionParams::c_arm(90.0, 0.0);
         let q = p.project(DVec3::new(3.0, -7.0, 11.0));
-        // u = (0, −1, 0): x' = −y = 7; v = z.
+        // The left lateral view keeps (y, z).
         assert!(
-            (q[0] - 7.0).abs() < 1e-12 && (q[1] - 11.0).abs() < 1e-12,
+            (q[0] + 7.0).abs() < 1e-12 && (q[1] - 11.0).abs() < 1e-12,
             "{q:?}"
         );
         for (a, b) in [(30.0, 20.0), (-45.0, -25.0), (170.0, 80.0)] {
-            let (u, v, d) = ProjectionParams::c_arm(a, b).axes();
+            let (u, v, d) = ProjectionParams::c_arm(a, b).to_projection().axes();
             for w in [u, v, d] {
                 assert!((w.length() - 1.0).abs() < 1e-12);
             }

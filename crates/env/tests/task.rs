@@ -130,11 +130,11 @@ fn pushing_along_the_route_reaches_target_0_in_16_steps_with_hand_computed_rewar
     close(info.initial_path_length_mm, 90.0, 1e-9);
     assert_eq!(info.target_mm, DVec3::new(10.0, 0.0, 100.0));
     // At reset the tip sits at the insertion point (observation origin); the target is
-    // (10, 80) mm from it in the AP image, / 150 mm.
+    // (10, 80) mm from it in the AP image, / 250 mm.
     assert_eq!(obs[OBS_GUIDEWIRE], 0.0);
     assert_eq!(obs[OBS_GUIDEWIRE + 1], 0.0);
-    close(obs[OBS_TARGET] as f64, 10.0 / 150.0, 1e-7);
-    close(obs[OBS_TARGET + 1] as f64, 80.0 / 150.0, 1e-7);
+    close(obs[OBS_TARGET] as f64, 10.0 / 250.0, 1e-7);
+    close(obs[OBS_TARGET + 1] as f64, 80.0 / 250.0, 1e-7);
 
     let mut total = 0.0;
     for n in 1..=16 {
