@@ -63,6 +63,7 @@ mod error;
 mod metrics;
 mod observation;
 mod params;
+mod picture;
 mod projection;
 pub mod reward;
 mod rollout;
@@ -96,6 +97,7 @@ pub use observation::{
     OBS_GUIDEWIRE_PREV, OBS_LEN, OBS_PREV_ACTION, OBS_TARGET,
 };
 pub use params::{AugmentParams, EnvParams, TargetSubset, TipForceSample};
+pub use picture::{episode_case, episode_picture};
 pub use projection::ProjectionParams;
 pub use reward::{reward, RewardInputs, RewardKind, RewardModel, RewardTerms};
 pub use rollout::{run_episode, EpisodeLog};
