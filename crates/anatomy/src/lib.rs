@@ -45,11 +45,15 @@ pub use io::{
     write_csv_curves, write_mesh, write_obj, write_slicer_curve, write_stl, write_tree_csv,
     write_vtp_centerlines, BranchSelector, Curve, CurveFormat, CurveSpec, EdgeStats, ImportReport,
     ImportSpec, InsertionSpec, JoinKind, JoinRecord, ManifoldError, MeshReport, TargetSpec,
-    TreeTubes, Unjoined,
+    Unjoined,
 };
-pub use lumen::{Lumen, WallSample};
+pub use lumen::{
+    brute_force_wall, CaseLumen, CenterlineIndex, CenterlineLocation, GridStats, Lumen, MeshLumen,
+    TubeLumen, TubeLumenParams, WallSample,
+};
 pub use mesh::TriMesh;
 pub use morphometry::{morphometry, tortuosity, Morphometry, ANGLE_CHORD_MM};
+pub use paths::{CenterlinePath, DistanceField, PathGraph};
 pub use render::{render_case, Projection, RenderOptions};
 pub use tree::{
     Artery, Branch, BranchEnd, BranchId, IcaSegment, Joint, Label, SegmentMark, Side, VesselTree,
