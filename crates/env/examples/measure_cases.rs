@@ -10,7 +10,7 @@ fn main() {
         let base = builtin_case(name).unwrap();
         for (h, w) in [(1.0, 1.0), (1.3, 1.3), (0.7, 0.7), (1.3, 0.7), (0.7, 1.3)] {
             let case = scale(&base, h, w).unwrap();
-            let cl = Centerlines::new(&case.tree);
+            let cl = Centerlines::new(&case).unwrap();
             for side in Side::BOTH {
                 let ins = case.insertion(side).unwrap();
                 let o = proj.project(ins.point_mm);
@@ -20,7 +20,7 @@ fn main() {
                     let q = proj.project(t.point_mm);
                     let d = [(q[0] - o[0]).abs(), (q[1] - o[1]).abs()];
                     worst = worst.max(d[0]).max(d[1]);
-                    let l = c.path_length_mm(&cl, &cl.nearest(ins.point_mm));
+                    let l = c.path_length_mm(&cl.nearest(ins.point_mm));
                     line += &format!(" {:.0}({:.0},{:.0})", l, q[0] - o[0], q[1] - o[1]);
                 }
                 if h == 1.0 && w == 1.0 {

@@ -6,14 +6,18 @@
 //! built once per episode (shortest distances from every centerline node to the target,
 //! and the route from the insertion point to it).
 //!
-//! Nearest-point queries here are brute force over all segments (a case has a few thousand
-//! centerline points, so one query costs microseconds); the lumen walls are the union of
-//! the branches' tubes with linearly interpolated radii.
+//! The wall and nearest-centerline queries are anatomy's [`CaseLumen`] (grid-indexed, O(1));
+//! the per-step path length is anatomy's [`DistanceField`]. The route, the off-route
+//! distances behind the wrong-branch flag and the dead ends come from a second, independent
+//! Dijkstra here (the tests check that both give the same distances).
 
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
 
-use anatomy::{BranchEnd, BranchId, Insertion, Lumen, Target, VesselTree, WallSample};
+use anatomy::{
+    BranchEnd, BranchId, Case, CaseLumen, DistanceField, Insertion, Lumen, PathGraph, Target,
+    WallSample,
+};
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
@@ -43,10 +47,11 @@ struct BranchGeom {
     arcs_mm: Vec<f64>,
 }
 
-/// A case's centerline graph, indexed for nearest-point and path queries; also a tube
-/// [`Lumen`] (union of the branches' tubes).
+/// A case's lumen and centerline graph, indexed for wall, nearest-point and path queries.
 #[derive(Clone, Debug)]
 pub struct Centerlines {
+    lumen: CaseLumen,
+    graph: PathGraph,
     branches: Vec<BranchGeom>,
     node_offset: Vec<usize>,
     adjacency: Vec<Vec<(usize, f64)>>,
@@ -67,6 +72,15 @@ impl PartialOrd for Queued {
     }
 }
 
+fn to_anatomy(l: &CenterlineLocation) -> anatomy::CenterlineLocation {
+    anatomy::CenterlineLocation {
+        branch: l.branch,
+        arc_mm: l.arc_mm,
+        point_mm: l.point_mm,
+        distance_mm: l.distance_mm,
+    }
+}
+
 fn closest_on_segment(p: DVec3, a: DVec3, b: DVec3) -> (f64, DVec3) {
     let ab = b - a;
     let t = ((p - a).dot(ab) / ab.length_squared()).clamp(0.0, 1.0);
@@ -74,8 +88,11 @@ fn closest_on_segment(p: DVec3, a: DVec3, b: DVec3) -> (f64, DVec3) {
 }
 
 impl Centerlines {
-    /// Index a (validated) tree.
-    pub fn new(tree: &VesselTree) -> Self {
+    /// Index a (validated) case.
+    pub fn new(case: &Case) -> crate::Result<Self> {
+        let tree = &case.tree;
+        let lumen = CaseLumen::new(case)?;
+        let graph = PathGraph::new(tree)?;
         let mut branches = Vec::with_capacity(tree.branches.len());
         let mut node_offset = Vec::with_capacity(tree.branches.len());
         let mut n = 0;
@@ -123,12 +140,19 @@ impl Centerlines {
                 }
             }
         }
-        Centerlines {
+        Ok(Centerlines {
+            lumen,
+            graph,
             branches,
             node_offset,
             adjacency,
             free_ends,
-        }
+        })
+    }
+
+    /// The lumen (wall queries for the simulator).
+    pub fn lumen(&self) -> &CaseLumen {
+        &self.lumen
     }
 
     fn node_count(&self) -> usize {
@@ -159,19 +183,26 @@ impl Centerlines {
     pub fn at_arc(&self, b: BranchId, arc_mm: f64) -> CenterlineLocation {
         let g = &self.branches[b];
         let s = arc_mm.clamp(0.0, self.length_mm(b));
-        let seg = g
-            .arcs_mm
-            .windows(2)
-            .position(|w| s <= w[1])
-            .unwrap_or(g.arcs_mm.len() - 2);
+        let seg = (g.arcs_mm.partition_point(|&a| a < s).max(1) - 1).min(g.arcs_mm.len() - 2);
         let len = g.arcs_mm[seg + 1] - g.arcs_mm[seg];
         let t = ((s - g.arcs_mm[seg]) / len).clamp(0.0, 1.0);
         let p = g.points_mm[seg].lerp(g.points_mm[seg + 1], t);
         self.location_on(b, seg, t, p)
     }
 
-    /// The nearest centerline location to `p_mm` (over all branches).
+    /// The nearest centerline location to `p_mm` (over all branches; grid-indexed).
     pub fn nearest(&self, p_mm: DVec3) -> CenterlineLocation {
+        let l = self.lumen.nearest_centerline(p_mm);
+        if !l.arc_mm.is_finite() {
+            return self.nearest_brute_force(p_mm);
+        }
+        let mut loc = self.at_arc(l.branch, l.arc_mm);
+        loc.distance_mm = p_mm.distance(loc.point_mm);
+        loc
+    }
+
+    /// As [`Centerlines::nearest`], scanning every segment (the reference for tests).
+    pub fn nearest_brute_force(&self, p_mm: DVec3) -> CenterlineLocation {
         let mut best = (f64::INFINITY, 0, 0, 0.0);
         for (bi, g) in self.branches.iter().enumerate() {
             for i in 0..g.points_mm.len() - 1 {
@@ -240,24 +271,7 @@ impl Centerlines {
 
 impl Lumen for Centerlines {
     fn wall(&self, p_mm: DVec3) -> WallSample {
-        let mut best = (f64::INFINITY, DVec3::Z, 0.0);
-        for g in &self.branches {
-            for i in 0..g.points_mm.len() - 1 {
-                let (t, q) = closest_on_segment(p_mm, g.points_mm[i], g.points_mm[i + 1]);
-                let r = g.radii_mm[i] + t * (g.radii_mm[i + 1] - g.radii_mm[i]);
-                let d = p_mm.distance(q);
-                if d - r < best.0 {
-                    let n = (p_mm - q).try_normalize().unwrap_or_else(|| {
-                        (g.points_mm[i + 1] - g.points_mm[i]).any_orthonormal_vector()
-                    });
-                    best = (d - r, n, r);
-                }
-            }
-        }
-        WallSample {
-            signed_distance_mm: best.0,
-            normal: best.1,
-        }
+        self.lumen.wall(p_mm)
     }
 }
 
@@ -266,6 +280,7 @@ impl Lumen for Centerlines {
 #[derive(Clone, Debug)]
 pub struct Course {
     target: CenterlineLocation,
+    field: DistanceField,
     to_target_mm: Vec<f64>,
     from_route_mm: Vec<f64>,
     on_route: Vec<bool>,
@@ -278,6 +293,8 @@ impl Course {
     /// Build the course from `insertion` to `target` in `cl`.
     pub fn new(cl: &Centerlines, insertion: &Insertion, target: &Target) -> Self {
         let tl = cl.at_arc(target.branch, target.arc_mm);
+        let field = DistanceField::to_target(&cl.graph, &to_anatomy(&tl))
+            .expect("a location from at_arc is on the tree");
         let (a, c, len) = cl.segment_nodes(&tl);
         let (to_target, pred) = cl.dijkstra(&[(a, tl.t * len), (c, (1.0 - tl.t) * len)]);
 
@@ -335,6 +352,7 @@ impl Course {
 
         Course {
             target: tl,
+            field,
             to_target_mm: to_target,
             from_route_mm: from_route,
             on_route,
@@ -344,8 +362,15 @@ impl Course {
         }
     }
 
-    /// Shortest distance along the centerlines from `loc` to the target, mm.
-    pub fn path_length_mm(&self, cl: &Centerlines, loc: &CenterlineLocation) -> f64 {
+    /// Shortest distance along the centerlines from `loc` to the target, mm (anatomy's
+    /// distance field: O(1)).
+    pub fn path_length_mm(&self, loc: &CenterlineLocation) -> f64 {
+        self.field.distance_mm(&to_anatomy(loc))
+    }
+
+    /// The same distance from this module's own Dijkstra (the cross-check for
+    /// [`Course::path_length_mm`]).
+    pub fn path_length_reference_mm(&self, cl: &Centerlines, loc: &CenterlineLocation) -> f64 {
         let via_nodes = cl.interpolate(&self.to_target_mm, loc);
         if loc.branch == self.target.branch && loc.segment == self.target.segment {
             via_nodes.min((loc.arc_mm - self.target.arc_mm).abs())
@@ -396,7 +421,7 @@ impl Course {
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
-    use anatomy::{Artery, Branch, Joint, Label, Side};
+    use anatomy::{Artery, Branch, Joint, Label, Provenance, Side, VesselTree};
 
     /// A hand-made T junction: a straight ICA up the z axis (0 → 100 mm), an M1 going +x
     /// (40 mm) and an A1 going −x (30 mm) from its top; an ophthalmic side branch leaves the
@@ -458,6 +483,18 @@ pub(crate) mod tests {
         }
     }
 
+    fn t_case() -> Case {
+        Case {
+            format_version: anatomy::CASE_FORMAT_VERSION,
+            name: "t".into(),
+            provenance: Provenance::default(),
+            tree: t_tree(),
+            insertions: vec![t_insertion()],
+            targets: vec![t_target(25.0)],
+            wall_mesh: None,
+        }
+    }
+
     pub(crate) fn t_insertion() -> Insertion {
         Insertion {
             side: Side::Left,
@@ -479,7 +516,7 @@ pub(crate) mod tests {
 
     #[test]
     fn nearest_and_lumen_are_exact_on_straight_tubes() {
-        let cl = Centerlines::new(&t_tree());
+        let cl = Centerlines::new(&t_case()).unwrap();
         let loc = cl.nearest(DVec3::new(0.5, 0.3, 37.3));
         assert_eq!(loc.branch, 0);
         assert!((loc.arc_mm - 37.3).abs() < 1e-9);
@@ -492,10 +529,10 @@ pub(crate) mod tests {
 
     #[test]
     fn path_lengths_route_and_branch_flags_by_hand() {
-        let cl = Centerlines::new(&t_tree());
+        let cl = Centerlines::new(&t_case()).unwrap();
         let course = Course::new(&cl, &t_insertion(), &t_target(25.0));
         // From the insertion point: 80 mm up the ICA + 25 mm along the M1.
-        let at = |p: DVec3| course.path_length_mm(&cl, &cl.nearest(p));
+        let at = |p: DVec3| course.path_length_mm(&cl.nearest(p));
         assert!((at(DVec3::new(0.0, 0.0, 20.0)) - 105.0).abs() < 1e-9);
         assert!((at(DVec3::new(0.0, 0.0, 97.5)) - 27.5).abs() < 1e-9);
         assert!((at(DVec3::new(10.0, 0.0, 100.0)) - 15.0).abs() < 1e-9);
@@ -505,6 +542,17 @@ pub(crate) mod tests {
         assert!((at(DVec3::new(-12.0, 0.0, 100.0)) - 37.0).abs() < 1e-9);
         // Same segment as the target (segment 12 of the M1, 24–26 mm).
         assert!((at(DVec3::new(25.5, 0.0, 100.0)) - 0.5).abs() < 1e-9);
+        // The independent Dijkstra agrees.
+        for p in [
+            DVec3::new(0.0, 0.3, 41.0),
+            DVec3::new(-7.0, 0.0, 100.2),
+            DVec3::new(0.0, -6.0, 60.0),
+        ] {
+            let l = cl.nearest(p);
+            assert!(
+                (course.path_length_mm(&l) - course.path_length_reference_mm(&cl, &l)).abs() < 1e-9
+            );
+        }
 
         assert_eq!(course.route_branches(), &[0, 1]);
         let r = course.route_mm();

@@ -53,7 +53,7 @@ impl CaseData {
     /// Index a case.
     pub fn new(case: Case) -> Result<Self> {
         case.validate()?;
-        let centerlines = Centerlines::new(&case.tree);
+        let centerlines = Centerlines::new(&case)?;
         Ok(CaseData { case, centerlines })
     }
 }
@@ -347,8 +347,7 @@ impl<S: Simulator> Env<S> {
             &frame,
         );
         let tip = snapshot.guidewire_tip_mm();
-        let path_length_mm =
-            course.path_length_mm(&case.centerlines, &case.centerlines.nearest(tip));
+        let path_length_mm = course.path_length_mm(&case.centerlines.nearest(tip));
         let info = ResetInfo {
             spec,
             seed,
@@ -406,7 +405,7 @@ impl<S: Simulator> Env<S> {
         // 2. Geometry: where the tips are on the centerlines.
         let wire_loc = cl.nearest(snapshot.guidewire_tip_mm());
         let cath_loc = cl.nearest(snapshot.catheter.tip_mm());
-        let path_length_mm = ep.course.path_length_mm(cl, &wire_loc);
+        let path_length_mm = ep.course.path_length_mm(&wire_loc);
         let wrong_branch = ep
             .course
             .in_wrong_branch(cl, &wire_loc, params.wrong_branch_margin_mm);

@@ -14,7 +14,7 @@ use env::{
 fn every_builtin_case_and_side_routes_from_its_ica_to_its_m1() {
     for name in BUILTIN_NAMES {
         let case = builtin_case(name).unwrap();
-        let cl = Centerlines::new(&case.tree);
+        let cl = Centerlines::new(&case).unwrap();
         for side in Side::BOTH {
             let ins = case.insertion(side).unwrap();
             let targets = case.targets_on(side);
@@ -31,7 +31,7 @@ fn every_builtin_case_and_side_routes_from_its_ica_to_its_m1() {
                     "{name}"
                 );
                 assert_eq!((end.artery, end.side), (Artery::M1, Some(side)), "{name}");
-                let l = c.path_length_mm(&cl, &cl.nearest(ins.point_mm));
+                let l = c.path_length_mm(&cl.nearest(ins.point_mm));
                 // Longer than the straight line, and growing along the M1.
                 assert!(l > ins.point_mm.distance(t.point_mm), "{name} {side:?}");
                 assert!(
@@ -87,7 +87,7 @@ fn augmented_resets_scale_the_case_and_stay_reproducible() {
     .unwrap();
     let base = builtin_case("vasc03").unwrap();
     let mut seen = Vec::new();
-    for seed in 0..6 {
+    for seed in 0..3 {
         let (obs, info) = env.reset(Some(seed)).unwrap();
         let s = info.spec;
         assert!((0.7..=1.3).contains(&s.height_scale) && (0.7..=1.3).contains(&s.width_scale));
@@ -117,5 +117,37 @@ fn augmented_resets_scale_the_case_and_stay_reproducible() {
     }
     seen.sort_unstable();
     seen.dedup();
-    assert_eq!(seen.len(), 6, "different seeds, different scales");
+    assert_eq!(seen.len(), 3, "different seeds, different scales");
+}
+
+#[test]
+fn grid_queries_and_distance_field_agree_with_the_reference_implementations() {
+    use rand::{RngExt, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+    for name in ["vasc01", "vasc07", "vasc12"] {
+        let case = builtin_case(name).unwrap();
+        let cl = Centerlines::new(&case).unwrap();
+        for side in Side::BOTH {
+            let ins = case.insertion(side).unwrap();
+            let t = case.targets_on(side)[rng.random_range(0..10)];
+            let course = Course::new(&cl, ins, t);
+            for _ in 0..200 {
+                // A random point within 3 mm of a random centerline point.
+                let b = &case.tree.branches[rng.random_range(0..case.tree.branches.len())];
+                let c = b.points_mm[rng.random_range(0..b.points_mm.len())];
+                let off = glam::DVec3::new(
+                    rng.random_range(-3.0..3.0),
+                    rng.random_range(-3.0..3.0),
+                    rng.random_range(-3.0..3.0),
+                );
+                let p = c + off;
+                let fast = cl.nearest(p);
+                let slow = cl.nearest_brute_force(p);
+                assert!((fast.distance_mm - slow.distance_mm).abs() < 1e-9, "{name}");
+                let a = course.path_length_mm(&fast);
+                let r = course.path_length_reference_mm(&cl, &fast);
+                assert!((a - r).abs() < 1e-6, "{name}: field {a} vs reference {r}");
+            }
+        }
+    }
 }

@@ -12,7 +12,7 @@ use env::{
 #[test]
 fn an_episode_picture_shows_the_trajectory_and_the_target() {
     let case = builtin_case("vasc01").unwrap();
-    let cl = Centerlines::new(&case.tree);
+    let cl = Centerlines::new(&case).unwrap();
     let ins = case.insertion(Side::Right).unwrap();
     let route = Course::new(&cl, ins, case.targets_on(Side::Right)[3])
         .route_mm()
