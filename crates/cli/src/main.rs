@@ -5,7 +5,9 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 mod anatomy;
+mod bench;
 mod common;
+mod simulate;
 
 /// endonav: train and evaluate agents that steer a micro-catheter and micro-guidewire
 /// from the internal carotid artery to the middle cerebral artery.
@@ -21,11 +23,19 @@ enum Command {
     /// Vessel anatomy: built-in cases, generator, import/export, pictures.
     #[command(subcommand)]
     Anatomy(anatomy::AnatomyCmd),
+    /// Run the device simulator on a case with scripted actions (or a pilot); write
+    /// fluoroscopy-like frames and a GIF.
+    Simulate(simulate::Args),
+    /// Benchmarks (device simulator speed).
+    #[command(subcommand)]
+    Bench(bench::BenchCmd),
 }
 
 fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     match cli.command {
         Command::Anatomy(cmd) => anatomy::run(cmd),
+        Command::Simulate(args) => simulate::run(args),
+        Command::Bench(cmd) => bench::run(cmd),
     }
 }
 

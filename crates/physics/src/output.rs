@@ -51,6 +51,9 @@ pub struct StepStats {
     pub substeps: u32,
     /// Newton iterations run, all substeps together.
     pub iterations: u32,
+    /// Banded factorisations (one per Newton iteration, plus one per predictive contact
+    /// pass and per rejected damping).
+    pub factorizations: u32,
     /// Substeps that ended converged (residual below tolerance).
     pub converged_substeps: u32,
     /// Substeps rolled back because the solver could not keep the rod valid (a node in

@@ -260,7 +260,7 @@ pub struct SolverParams {
     /// A Newton step that would drive a free node more than this into the wall is solved
     /// again with that node's wall term (predictive contact), mm. Default 0.01 mm.
     pub contact_margin_mm: f64,
-    /// Most predictive re-solves per Newton iteration. Default 8.
+    /// Most predictive re-solves per Newton iteration. Default 3.
     pub contact_passes: u32,
     /// Deepest penetration of the rod surface into the wall accepted at the end of a
     /// substep, mm. Default 0.1 mm (the bound).
@@ -298,7 +298,7 @@ impl Default for SolverParams {
             stick_stiffness_n_per_mm: 10.0,
             wall_stiffness_n_per_mm: 100.0,
             contact_margin_mm: 0.01,
-            contact_passes: 8,
+            contact_passes: 3,
             max_penetration_mm: 0.1,
             recovery_residual_n: 0.05,
             geometric_stiffness: false,

@@ -26,7 +26,7 @@ const MAX_STRAIN: f64 = 0.3;
 
 /// A substep that ends with more unbalanced force than this (N) counts as jammed: the
 /// devices are not advanced further until the rod has relaxed.
-const JAM_RESIDUAL_N: f64 = 1e-2;
+const JAM_RESIDUAL_N: f64 = 3e-3;
 
 /// A pre-bend that would put a node deeper than this into the wall is undone, mm.
 const PREBEND_MAX_PENETRATION_MM: f64 = 0.02;
@@ -253,6 +253,7 @@ impl Sim {
         let dt = p.substep_dt_s();
         let mut stats = StepStats::default();
         let mut tip_max: f64 = 0.0;
+        let factorizations0 = self.solver.factorizations;
         for _ in 0..p.solver.substeps {
             let mut watch = Watch::start(p.solver.timings);
             self.backup_s.clone_from(&self.rod.s);
@@ -299,6 +300,7 @@ impl Sim {
         let mut watch = Watch::start(p.solver.timings);
         self.refresh_outputs();
         stats.nodes = self.rod.x.len();
+        stats.factorizations = (self.solver.factorizations - factorizations0) as u32;
         self.write_output(out, tip_max);
         watch.lap(&mut stats.timings.output_s);
         out.stats = stats;

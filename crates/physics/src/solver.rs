@@ -89,6 +89,10 @@ pub(crate) struct Solver {
     pub base_force_n: DVec3,
     /// Levenberg–Marquardt damping, N/mm (adapted step by step).
     damping: f64,
+    /// Banded factorisations done so far (for statistics).
+    pub factorizations: u64,
+    /// `predicted` belongs to the current node layout.
+    pins_valid: bool,
 }
 
 #[inline]
@@ -178,6 +182,7 @@ impl Solver {
     /// The nodes moved or were re-meshed: the wall samples no longer apply.
     pub fn positions_changed(&mut self) {
         self.query_valid = false;
+        self.pins_valid = false;
     }
 
     /// Query the wall at every free node (gaps and normals), unless the latest Newton step
@@ -489,10 +494,26 @@ impl Solver {
         self.grad0.clear();
         self.grad0.extend_from_slice(&self.grad);
         self.h0.copy_from(&self.h);
-        self.predicted.clear();
-        self.predicted.resize(n + 1, false);
+        // the pins of the previous iteration are the first guess of this one's (refreshed
+        // to the current wall; dropped where the node is now in contact or far from it)
+        if !self.pins_valid || self.predicted.len() != n + 1 {
+            self.predicted.clear();
+            self.predicted.resize(n + 1, false);
+        }
         self.pin_normal.resize(n + 1, DVec3::ZERO);
         self.pin_gap.resize(n + 1, 0.0);
+        for k in 1..=n {
+            let c = &self.contacts[k];
+            if self.predicted[k] {
+                if c.active || c.gap_mm < -NEAR_WALL_MM {
+                    self.predicted[k] = false;
+                } else {
+                    self.pin_normal[k] = c.normal;
+                    self.pin_gap[k] = c.gap_mm;
+                }
+            }
+        }
+        self.pins_valid = true;
         let kw = s.wall_stiffness_n_per_mm;
         for _try in 0..MAX_DAMPING_TRIES {
             self.released.clear();
@@ -608,6 +629,7 @@ impl Solver {
         self.rhs.clear();
         self.rhs.extend(self.grad[..nd].iter().map(|g| -g));
         // the matrix is kept: the predictive pass adds to it and solves again
+        self.factorizations += 1;
         let mut a = std::mem::take(&mut self.factor);
         a.copy_from(&self.h);
         a.factor_modified(1e-12, 1e-300, 1.0);
