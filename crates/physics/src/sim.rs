@@ -1,0 +1,628 @@
+//! The simulator: actuation of both devices at the base, then a quasi-static solve of the
+//! composite rod against the vessel wall, a few substeps per control step.
+//!
+//! **Why quasi-static.** Inertia of these devices is below a micronewton at 40 mm/s, so
+//! each substep looks for the equilibrium of the rod under the new base motion, contact
+//! and friction, warm-started from the previous substep. When a substep's iterations do
+//! not reach equilibrium, the next substep continues from there, which behaves like one
+//! implicit step of a heavily damped dynamics (SOFA's BeamAdapter takes one linear solve per
+//! 6 ms step; here a substep is 33 ms with up to three).
+
+use std::time::Instant;
+
+use anatomy::Lumen;
+use glam::DVec3;
+use serde::{Deserialize, Serialize};
+
+use crate::error::SimError;
+use crate::output::{StageTimings, StepOutput, StepStats};
+use crate::params::SimParams;
+use crate::rod::{Device, DeviceState, Loads, Rod, MIN_FREE_LENGTH_MM};
+use crate::solver::{Assembly, Solver};
+
+/// A substep that ends with an edge stretched or compressed by more than this fails: the
+/// devices are effectively inextensible, so such a state is no longer physical.
+const MAX_STRAIN: f64 = 0.3;
+
+/// A substep that ends with more unbalanced force than this (N) counts as jammed: the
+/// devices are not advanced further until the rod has relaxed.
+const JAM_RESIDUAL_N: f64 = 3e-3;
+
+/// A pre-bend that would put a node deeper than this into the wall is undone, mm.
+const PREBEND_MAX_PENETRATION_MM: f64 = 0.02;
+
+/// Where and in which direction the devices leave the guide catheter.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Insertion {
+    /// The guide catheter tip (the rod's fixed base), mm, world frame.
+    pub point_mm: DVec3,
+    /// Unit direction in which the devices leave it (the clamped base tangent).
+    pub direction: DVec3,
+}
+
+impl From<&anatomy::Insertion> for Insertion {
+    fn from(i: &anatomy::Insertion) -> Self {
+        Insertion {
+            point_mm: i.point_mm,
+            direction: i.direction,
+        }
+    }
+}
+
+/// Base motion of one device.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct DeviceAction {
+    /// Translation speed at the base, mm/s (> 0 advances). Clamped to
+    /// ±[`SimParams::max_translation_mm_s`].
+    pub translation_mm_s: f64,
+    /// Rotation speed about the device axis at the base, rad/s (right-handed about the
+    /// insertion direction). Clamped to ±[`SimParams::max_rotation_rad_s`].
+    pub rotation_rad_s: f64,
+}
+
+/// One control command for both devices, held for one control step.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Action {
+    /// The micro-catheter's base motion.
+    pub catheter: DeviceAction,
+    /// The micro-guidewire's base motion.
+    pub guidewire: DeviceAction,
+}
+
+/// Statistics of [`Sim::relax`].
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RelaxStats {
+    /// Newton iterations used.
+    pub iterations: u32,
+    /// Largest unbalanced nodal force at the end, N.
+    pub residual_n: f64,
+    /// Deepest penetration at the end, mm.
+    pub penetration_mm: f64,
+}
+
+/// A guidewire inside a catheter, inserted from a fixed point, in a rigid lumen.
+///
+/// ```
+/// use glam::DVec3;
+/// use physics::{tube::Tubes, Action, DeviceAction, Insertion, Sim, SimParams};
+///
+/// let tube = Tubes::straight(DVec3::ZERO, DVec3::Z, 2.0, 10.0, 200.0);
+/// let mut sim = Sim::new(SimParams::default(), Insertion { point_mm: DVec3::ZERO, direction: DVec3::Z }).unwrap();
+/// sim.reset(0.0, 0.0);
+/// let push = DeviceAction { translation_mm_s: 30.0, rotation_rad_s: 0.0 };
+/// let out = sim.step(&tube, &Action { catheter: push, guidewire: push }).unwrap();
+/// assert!((out.guidewire_inserted_mm - 4.0).abs() < 1e-9); // 30 mm/s for 1/7.5 s
+/// assert!(out.guidewire_tip_mm.z > 3.9);
+/// ```
+#[derive(Clone, Debug)]
+pub struct Sim {
+    params: SimParams,
+    insertion: Insertion,
+    rod: Rod,
+    solver: Solver,
+    wire: DeviceState,
+    cath: DeviceState,
+    loads: Loads,
+    forces_n: Vec<DVec3>,
+    /// Positions before the pre-bend (scratch).
+    unbent: Vec<DVec3>,
+    /// Node abscissae and positions at the start of the substep (for a rollback).
+    backup_s: Vec<f64>,
+    backup_x: Vec<DVec3>,
+    /// The last substep ended far from equilibrium (residual above
+    /// `solver.recovery_residual_n`): insertion pauses until the rod has relaxed.
+    jammed: bool,
+}
+
+/// A stopwatch that only reads the clock when timings are on.
+struct Watch(Option<Instant>);
+
+impl Watch {
+    fn start(on: bool) -> Watch {
+        Watch(on.then(Instant::now))
+    }
+    fn lap(&mut self, acc: &mut f64) {
+        if let Some(t) = self.0 {
+            let now = Instant::now();
+            *acc += (now - t).as_secs_f64();
+            self.0 = Some(now);
+        }
+    }
+}
+
+impl Sim {
+    /// A simulator with nothing inserted. Fails on invalid parameters or insertion.
+    pub fn new(params: SimParams, insertion: Insertion) -> Result<Sim, SimError> {
+        params.validate()?;
+        if !insertion.point_mm.is_finite() || !insertion.direction.is_finite() {
+            return Err(SimError::InvalidInsertion(
+                "point or direction is not finite".into(),
+            ));
+        }
+        let len = insertion.direction.length();
+        if (len - 1.0).abs() > 1e-6 {
+            return Err(SimError::InvalidInsertion(format!(
+                "direction must be a unit vector, has length {len}"
+            )));
+        }
+        let dir = insertion.direction / len;
+        let mut sim = Sim {
+            params,
+            insertion,
+            rod: Rod::new(insertion.point_mm, dir),
+            solver: Solver::default(),
+            wire: DeviceState::default(),
+            cath: DeviceState::default(),
+            loads: Loads::default(),
+            forces_n: Vec::new(),
+            jammed: false,
+            unbent: Vec::new(),
+            backup_s: Vec::new(),
+            backup_x: Vec::new(),
+        };
+        sim.reset(0.0, 0.0);
+        Ok(sim)
+    }
+
+    /// Withdraw both devices (inserted lengths 0) and set their base rotations, rad.
+    pub fn reset(&mut self, initial_rotation_wire_rad: f64, initial_rotation_cath_rad: f64) {
+        let finite = |v: f64| if v.is_finite() { v } else { 0.0 };
+        self.wire = DeviceState {
+            length_mm: 0.0,
+            rotation_rad: finite(initial_rotation_wire_rad),
+        };
+        self.cath = DeviceState {
+            length_mm: 0.0,
+            rotation_rad: finite(initial_rotation_cath_rad),
+        };
+        self.rod.clear();
+        self.solver.clear();
+        self.jammed = false;
+        self.refresh_outputs();
+    }
+
+    /// The parameters in use.
+    pub fn params(&self) -> &SimParams {
+        &self.params
+    }
+
+    /// The insertion pose.
+    pub fn insertion(&self) -> Insertion {
+        self.insertion
+    }
+
+    /// The base frame (t, u, v): t the insertion direction, u and v ⊥ t (right-handed).
+    /// A device at rotation θ has its shaped tip bending toward cos θ·u + sin θ·v where
+    /// the rod is straight.
+    pub fn base_frame(&self) -> [DVec3; 3] {
+        [self.rod.dir, self.rod.u0, self.rod.v0]
+    }
+
+    /// Apply dead loads (validation and studies; the navigation task uses none).
+    pub fn set_loads(&mut self, loads: Loads) {
+        self.loads = loads;
+        self.rod
+            .update_properties(&self.params, &self.wire, &self.cath, &self.loads);
+    }
+
+    /// Lay both devices out straight along the insertion direction with the given inserted
+    /// lengths (clamped to [0, length]), mm, without solving. Call [`Sim::relax`] after it
+    /// when the straight shape does not fit the lumen or the tip is shaped.
+    pub fn deploy_straight(&mut self, guidewire_mm: f64, catheter_mm: f64) -> Result<(), SimError> {
+        if !guidewire_mm.is_finite() || !catheter_mm.is_finite() {
+            return Err(SimError::InvalidAction(
+                "deployed lengths must be finite".into(),
+            ));
+        }
+        self.wire.length_mm = guidewire_mm.clamp(0.0, self.params.guidewire.length_mm);
+        self.cath.length_mm = catheter_mm.clamp(0.0, self.params.catheter.length_mm);
+        let l_tip = self.wire.length_mm.max(self.cath.length_mm);
+        self.rod.lay_straight(l_tip, &self.params.mesh);
+        self.rod
+            .update_properties(&self.params, &self.wire, &self.cath, &self.loads);
+        self.solver.clear();
+        self.refresh_outputs();
+        Ok(())
+    }
+
+    /// Advance one control step ([`SimParams::control_dt_s`]) under `action` in `lumen`.
+    pub fn step<L: Lumen + ?Sized>(
+        &mut self,
+        lumen: &L,
+        action: &Action,
+    ) -> Result<StepOutput, SimError> {
+        let mut out = StepOutput::default();
+        self.step_into(lumen, action, &mut out)?;
+        Ok(out)
+    }
+
+    /// As [`Sim::step`], writing into `out` (reusing its buffers).
+    ///
+    /// Stages per substep: (1) actuation — clamp the commands, move each device's base,
+    /// re-mesh; (2) initial guess — keep new tip material inside the lumen; (3) Newton
+    /// iterations with wall contact and friction; (4) safety — recover or fail if a node is
+    /// left in the wall. After the last substep: (5) output.
+    pub fn step_into<L: Lumen + ?Sized>(
+        &mut self,
+        lumen: &L,
+        action: &Action,
+        out: &mut StepOutput,
+    ) -> Result<(), SimError> {
+        let a = self.clamp_action(action)?;
+        let p = self.params;
+        let dt = p.substep_dt_s();
+        let mut stats = StepStats::default();
+        let mut tip_max: f64 = 0.0;
+        let factorizations0 = self.solver.factorizations;
+        for _ in 0..p.solver.substeps {
+            let mut watch = Watch::start(p.solver.timings);
+            self.backup_s.clone_from(&self.rod.s);
+            self.backup_x.clone_from(&self.rod.x);
+            let backup_dev = (self.wire, self.cath);
+            self.apply_insertion(lumen, &a, dt);
+            watch.lap(&mut stats.timings.insertion_s);
+            let (iters, asm, converged) =
+                self.iterate(lumen, p.solver.iterations, &mut stats.timings)?;
+            let (iters, asm, rejected) =
+                match self.ensure_inside(lumen, iters, asm, &mut stats.timings) {
+                    Ok((i, a)) => (i, a, false),
+                    Err(SimError::NotConverged { iterations, .. }) => {
+                        // Stage 5: roll the substep back (no actuation this substep): the rod
+                        // returns to its last valid state and insertion pauses
+                        self.rod.s.clone_from(&self.backup_s);
+                        self.rod.x.clone_from(&self.backup_x);
+                        (self.wire, self.cath) = backup_dev;
+                        self.rod
+                            .update_properties(&p, &self.wire, &self.cath, &self.loads);
+                        self.rod.anchor.clone_from(&self.rod.x);
+                        self.solver.positions_changed();
+                        self.solver.query(&self.rod, lumen);
+                        self.rod.update_frames();
+                        let asm = self.solver.assemble(&self.rod, lumen, &p, false);
+                        stats.rejected_substeps += 1;
+                        (iterations, asm, true)
+                    }
+                    Err(e) => return Err(e),
+                };
+            stats.substeps += 1;
+            stats.iterations += iters;
+            stats.converged_substeps += u32::from(converged);
+            stats.penetration_mm = if stats.substeps == 1 {
+                asm.penetration_mm
+            } else {
+                stats.penetration_mm.max(asm.penetration_mm)
+            };
+            stats.residual_n = asm.residual_n;
+            self.jammed = rejected || asm.residual_n > JAM_RESIDUAL_N;
+            stats.contacts = asm.active;
+            tip_max = tip_max.max(self.tip_force_n().length());
+        }
+        let mut watch = Watch::start(p.solver.timings);
+        self.refresh_outputs();
+        stats.nodes = self.rod.x.len();
+        stats.factorizations = (self.solver.factorizations - factorizations0) as u32;
+        self.write_output(out, tip_max);
+        watch.lap(&mut stats.timings.output_s);
+        out.stats = stats;
+        Ok(())
+    }
+
+    /// Solve for equilibrium at the current inserted lengths (no actuation), up to
+    /// `max_iterations` Newton iterations. Static friction holds the current state.
+    /// Fails with [`SimError::NotConverged`] if equilibrium is not reached.
+    pub fn relax<L: Lumen + ?Sized>(
+        &mut self,
+        lumen: &L,
+        max_iterations: u32,
+    ) -> Result<RelaxStats, SimError> {
+        self.rod
+            .update_properties(&self.params, &self.wire, &self.cath, &self.loads);
+        self.rod.anchor.clear();
+        let x = self.rod.x.clone();
+        self.rod.anchor.extend_from_slice(&x);
+        let mut t = StageTimings::default();
+        // rounds of iterations with frames refreshed at the start of each, until a round
+        // converges at once (the frames then belong to the equilibrium)
+        let mut total = 0;
+        loop {
+            let (iters, asm, converged) = self.iterate(lumen, max_iterations - total, &mut t)?;
+            total += iters;
+            if !converged || total >= max_iterations {
+                self.refresh_outputs();
+                return Err(SimError::NotConverged {
+                    iterations: total,
+                    residual_n: asm.residual_n,
+                    penetration_mm: asm.penetration_mm,
+                });
+            }
+            if iters <= 1 {
+                self.refresh_outputs();
+                return Ok(RelaxStats {
+                    iterations: total,
+                    residual_n: asm.residual_n,
+                    penetration_mm: asm.penetration_mm,
+                });
+            }
+        }
+    }
+
+    /// Composite node positions, base to distal end, mm (borrowed, no copy).
+    pub fn nodes_mm(&self) -> &[DVec3] {
+        &self.rod.x
+    }
+
+    /// Arc length of each composite node from the insertion point, mm.
+    pub fn node_arc_mm(&self) -> &[f64] {
+        &self.rod.s
+    }
+
+    /// Wall force on each composite node (normal + friction), N, as of the last step.
+    pub fn contact_force_n(&self) -> &[DVec3] {
+        &self.forces_n
+    }
+
+    /// Inserted length of a device, mm.
+    pub fn inserted_length_mm(&self, device: Device) -> f64 {
+        self.device(device).length_mm
+    }
+
+    /// Base rotation of a device, rad.
+    pub fn rotation_rad(&self, device: Device) -> f64 {
+        self.device(device).rotation_rad
+    }
+
+    /// Distal end of a device, mm.
+    pub fn tip_mm(&self, device: Device) -> DVec3 {
+        self.point_along_from_tip(device, 0.0)
+    }
+
+    /// The point `distance_mm` proximal of a device's distal end along its centreline, mm
+    /// (behind the insertion point it lies inside the guide catheter, on the insertion
+    /// line). Cheap: an interpolation on the current nodes.
+    pub fn point_along_from_tip(&self, device: Device, distance_mm: f64) -> DVec3 {
+        self.rod
+            .point_at(self.device(device).length_mm - distance_mm)
+    }
+
+    /// Guidewire tip force now: resultant wall force on the guidewire nodes within
+    /// [`SimParams::tip_force_length_mm`] of its distal end, outside the catheter, N.
+    pub fn tip_force_n(&self) -> DVec3 {
+        let lw = self.wire.length_mm;
+        let from = lw - self.params.tip_force_length_mm - 1e-9;
+        let mut f = DVec3::ZERO;
+        for k in 1..self.rod.x.len().min(self.solver.contacts.len()) {
+            let s = self.rod.s[k];
+            if s >= from && s <= lw + 1e-9 && !self.rod.cath_outer[k] {
+                f += self.solver.contacts[k].force_n();
+            }
+        }
+        f
+    }
+
+    /// Force of the insertion base on the rod, N (its component along the insertion
+    /// direction is the push).
+    pub fn base_force_n(&self) -> DVec3 {
+        self.solver.base_force_n
+    }
+
+    fn device(&self, d: Device) -> &DeviceState {
+        match d {
+            Device::Guidewire => &self.wire,
+            Device::Catheter => &self.cath,
+        }
+    }
+
+    fn clamp_action(&self, a: &Action) -> Result<Action, SimError> {
+        let vals = [
+            a.catheter.translation_mm_s,
+            a.catheter.rotation_rad_s,
+            a.guidewire.translation_mm_s,
+            a.guidewire.rotation_rad_s,
+        ];
+        if vals.iter().any(|v| !v.is_finite()) {
+            return Err(SimError::InvalidAction(format!(
+                "speeds must be finite, got {a:?}"
+            )));
+        }
+        let (vt, vr) = (
+            self.params.max_translation_mm_s,
+            self.params.max_rotation_rad_s,
+        );
+        let c = |d: &DeviceAction| DeviceAction {
+            translation_mm_s: d.translation_mm_s.clamp(-vt, vt),
+            rotation_rad_s: d.rotation_rad_s.clamp(-vr, vr),
+        };
+        Ok(Action {
+            catheter: c(&a.catheter),
+            guidewire: c(&a.guidewire),
+        })
+    }
+
+    /// Stage 1–2: move the bases, re-mesh, set properties and anchors, and pull any new
+    /// tip material that starts outside the lumen back onto the wall.
+    fn apply_insertion<L: Lumen + ?Sized>(&mut self, lumen: &L, a: &Action, dt: f64) {
+        let p = &self.params;
+        // drive slip: a base that already pushes (pulls) with more than the slip force
+        // cannot advance (withdraw) the devices further
+        // (and a rod left far from equilibrium by the last substep — jammed in a dead end —
+        // is not pushed further until it has relaxed; withdrawing is always allowed)
+        let push = self.solver.base_force_n.dot(self.rod.dir);
+        let slip = p.max_push_force_n;
+        let jammed = self.jammed;
+        let move_dev = |st: &mut DeviceState, act: &DeviceAction, max_len: f64| -> f64 {
+            let old = st.length_mm;
+            let v = act.translation_mm_s;
+            let hold = (v > 0.0 && (push > slip || jammed)) || (v < 0.0 && push < -slip);
+            let v = if hold { 0.0 } else { v };
+            st.length_mm = (old + v * dt).clamp(0.0, max_len);
+            st.rotation_rad += act.rotation_rad_s * dt;
+            st.length_mm - old
+        };
+        let (old_w, old_c) = (self.wire, self.cath);
+        let dw = move_dev(&mut self.wire, &a.guidewire, p.guidewire.length_mm);
+        let dc = move_dev(&mut self.cath, &a.catheter, p.catheter.length_mm);
+        let first_new = self.rod.remesh(&self.wire, &self.cath, dw, dc, &p.mesh);
+        // the pre-bend helps a free shaped tip; where it would swing the rod into the wall
+        // (a tip in contact, the wire turning inside the catheter) it is undone
+        self.unbent.clear();
+        self.unbent.extend_from_slice(&self.rod.x);
+        let first_bent = self
+            .rod
+            .prebend(p, (&old_w, &old_c), (&self.wire, &self.cath));
+        self.rod
+            .update_properties(p, &self.wire, &self.cath, &self.loads);
+        let deep = |rod: &Rod, from: usize| {
+            (from.max(1)..rod.x.len()).any(|k| {
+                lumen.wall(rod.x[k]).signed_distance_mm + rod.radius[k] > PREBEND_MAX_PENETRATION_MM
+            })
+        };
+        if first_bent < self.rod.x.len() && deep(&self.rod, first_bent) {
+            self.rod.x.copy_from_slice(&self.unbent);
+        }
+        // a tip pushed head-on, deep into a wall (more than half its last edge), spreads the
+        // extra length over the rod instead; other new tip nodes in the wall are pulled
+        // onto it (the wall term of the energy does the rest)
+        let n = self.rod.edges();
+        if n >= 1 && first_new <= n && dw.max(dc) > 0.0 {
+            let w = lumen.wall(self.rod.x[n]);
+            if w.signed_distance_mm + self.rod.radius[n] > 0.5 * self.rod.rest_len[n - 1] {
+                self.rod.squeeze_into_old();
+            }
+        }
+        for k in first_new.max(1)..self.rod.x.len() {
+            let w = lumen.wall(self.rod.x[k]);
+            let g = w.signed_distance_mm + self.rod.radius[k];
+            if g > 0.0 {
+                self.rod.x[k] -= w.normal * g;
+            }
+        }
+        self.solver.positions_changed();
+    }
+
+    /// Stage 3: Newton iterations until converged or `max_iters` spent. Returns the
+    /// iterations, the final assembly (at the final positions) and whether it converged.
+    fn iterate<L: Lumen + ?Sized>(
+        &mut self,
+        lumen: &L,
+        max_iters: u32,
+        t: &mut StageTimings,
+    ) -> Result<(u32, Assembly, bool), SimError> {
+        let p = self.params;
+        let mut iters = 0;
+        let mut last_step = f64::INFINITY;
+        loop {
+            let mut watch = Watch::start(p.solver.timings);
+            self.solver.query(&self.rod, lumen);
+            watch.lap(&mut t.wall_queries_s);
+            // the Bishop frames are taken at the start and held through the iterations, so
+            // the iterations minimise one fixed energy (refreshing them every iteration
+            // made the iteration a fixed point that could cycle in contact)
+            if iters == 0 {
+                self.rod.update_frames();
+            }
+            let more = iters < max_iters;
+            let asm = self.solver.assemble(&self.rod, lumen, &p, more);
+            watch.lap(&mut t.assembly_s);
+            if !asm.residual_n.is_finite() || !asm.penetration_mm.is_finite() {
+                return Err(SimError::NonFinite("assembly"));
+            }
+            let converged = asm.residual_n <= p.solver.tolerance_n
+                && last_step <= p.solver.step_tolerance_mm
+                && asm.penetration_mm <= p.solver.contact_margin_mm
+                && !asm.active_changed;
+            if converged || !more {
+                return Ok((iters, asm, converged));
+            }
+            let step = self.solver.newton_step(&mut self.rod, lumen, &p)?;
+            watch.lap(&mut t.linear_solve_s);
+            iters += 1;
+            match step {
+                Some(d) => last_step = d,
+                None => {
+                    // stalled: no descent left along the Newton direction; the final
+                    // assembly below reports the state as it is
+                    let asm = self.solver.assemble(&self.rod, lumen, &p, false);
+                    return Ok((iters, asm, false));
+                }
+            }
+        }
+    }
+
+    /// Stage 4: if a node is still deeper in the wall than allowed, or the rod is far from
+    /// equilibrium, spend the recovery iterations; fail if a node is still in the wall.
+    fn ensure_inside<L: Lumen + ?Sized>(
+        &mut self,
+        lumen: &L,
+        iters: u32,
+        asm: Assembly,
+        t: &mut StageTimings,
+    ) -> Result<(u32, Assembly), SimError> {
+        let p = self.params;
+        let bad = |a: &Assembly| {
+            a.penetration_mm > p.solver.max_penetration_mm
+                || a.residual_n > p.solver.recovery_residual_n
+                || a.max_strain > MAX_STRAIN
+        };
+        if !bad(&asm) {
+            return Ok((iters, asm));
+        }
+        let (more, asm2, _) = self.iterate(lumen, p.solver.recovery_iterations, t)?;
+        if asm2.penetration_mm > p.solver.max_penetration_mm || asm2.max_strain > MAX_STRAIN {
+            return Err(SimError::NotConverged {
+                iterations: iters + more,
+                residual_n: asm2.residual_n,
+                penetration_mm: asm2.penetration_mm,
+            });
+        }
+        Ok((iters + more, asm2))
+    }
+
+    fn refresh_outputs(&mut self) {
+        self.rod.refresh_tangents();
+        self.forces_n.clear();
+        let n = self.rod.x.len();
+        for k in 0..n {
+            let f = if k > 0 && k < self.solver.contacts.len() {
+                self.solver.contacts[k].force_n()
+            } else {
+                DVec3::ZERO
+            };
+            self.forces_n.push(f);
+        }
+    }
+
+    fn device_nodes(&self, d: Device, out: &mut Vec<DVec3>) {
+        out.clear();
+        let l = self.device(d).length_mm;
+        for (k, &s) in self.rod.s.iter().enumerate() {
+            if s < l - 1e-9 || k == 0 {
+                out.push(self.rod.x[k]);
+            } else {
+                break;
+            }
+        }
+        if l >= MIN_FREE_LENGTH_MM {
+            out.push(self.rod.point_at(l));
+        }
+    }
+
+    fn write_output(&self, out: &mut StepOutput, tip_max: f64) {
+        self.device_nodes(Device::Guidewire, &mut out.guidewire_nodes_mm);
+        self.device_nodes(Device::Catheter, &mut out.catheter_nodes_mm);
+        out.guidewire_tip_mm = self.tip_mm(Device::Guidewire);
+        out.catheter_tip_mm = self.tip_mm(Device::Catheter);
+        out.guidewire_inserted_mm = self.wire.length_mm;
+        out.catheter_inserted_mm = self.cath.length_mm;
+        out.guidewire_rotation_rad = self.wire.rotation_rad;
+        out.catheter_rotation_rad = self.cath.rotation_rad;
+        out.nodes_mm.clear();
+        out.nodes_mm.extend_from_slice(&self.rod.x);
+        out.node_arc_mm.clear();
+        out.node_arc_mm.extend_from_slice(&self.rod.s);
+        out.contact_force_n.clear();
+        out.contact_force_n.extend_from_slice(&self.forces_n);
+        out.tip_force_n = self.tip_force_n();
+        out.tip_force_max_n = tip_max.max(out.tip_force_n.length());
+        out.base_force_n = self.solver.base_force_n;
+    }
+}
