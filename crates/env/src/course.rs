@@ -56,6 +56,8 @@ pub struct Centerlines {
     node_offset: Vec<usize>,
     adjacency: Vec<Vec<(usize, f64)>>,
     free_ends: Vec<(BranchId, BranchEnd)>,
+    /// Joints as (child branch, child end's point index, host branch, host point index).
+    joints: Vec<(BranchId, usize, BranchId, usize)>,
 }
 
 #[derive(Clone, Copy, PartialEq)]
@@ -120,8 +122,10 @@ impl Centerlines {
             BranchEnd::Start => 0,
             BranchEnd::End => branches[bi].points_mm.len() - 1,
         };
+        let mut joints = Vec::with_capacity(tree.joints.len());
         for j in &tree.joints {
             let ci = end_index(j.branch, j.end);
+            joints.push((j.branch, ci, j.host, j.host_point));
             let a = node_offset[j.branch] + ci;
             let b = node_offset[j.host] + j.host_point;
             let w =
@@ -147,6 +151,7 @@ impl Centerlines {
             node_offset,
             adjacency,
             free_ends,
+            joints,
         })
     }
 
@@ -275,6 +280,19 @@ impl Lumen for Centerlines {
     }
 }
 
+/// A branch that leaves the route: where its ostium is and which way it leaves.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SideBranch {
+    /// The branch off the route.
+    pub branch: BranchId,
+    /// Its ostium (the route's centerline point it leaves from), mm.
+    pub ostium_mm: DVec3,
+    /// Unit direction from the ostium into the branch (over its first 2 mm).
+    pub direction: DVec3,
+    /// Arc length along the route (from the insertion point) of the ostium, mm.
+    pub route_arc_mm: f64,
+}
+
 /// One episode's geometry: shortest centerline distances to the target, the route from the
 /// insertion point, and which branches are off that route.
 #[derive(Clone, Debug)]
@@ -287,6 +305,7 @@ pub struct Course {
     route_mm: Vec<DVec3>,
     route_branches: Vec<BranchId>,
     dead_ends: Vec<(BranchId, BranchEnd)>,
+    side_branches: Vec<SideBranch>,
 }
 
 impl Course {
@@ -350,6 +369,45 @@ impl Course {
             .filter(|&(b, e)| !(b == il.branch && e == behind))
             .collect();
 
+        // Branches leaving the route at a joint (host on the route, child off it), ordered
+        // along the route.
+        let route_arcs: Vec<f64> = std::iter::once(0.0)
+            .chain(route_mm.windows(2).scan(0.0, |acc, w| {
+                *acc += w[0].distance(w[1]);
+                Some(*acc)
+            }))
+            .collect();
+        let mut side_branches: Vec<SideBranch> = cl
+            .joints
+            .iter()
+            .filter(|&&(child, _, host, _)| on_route[host] && !on_route[child])
+            .filter_map(|&(child, ci, host, hp)| {
+                let g = &cl.branches[child];
+                let ostium = cl.branches[host].points_mm[hp];
+                let start = g.points_mm[ci];
+                let away = if ci == 0 {
+                    cl.at_arc(child, 2.0).point_mm
+                } else {
+                    cl.at_arc(child, cl.length_mm(child) - 2.0).point_mm
+                };
+                let direction = (away - start).try_normalize()?;
+                let k = (0..route_mm.len())
+                    .min_by(|&a, &b| {
+                        route_mm[a]
+                            .distance_squared(ostium)
+                            .total_cmp(&route_mm[b].distance_squared(ostium))
+                    })
+                    .unwrap_or(0);
+                Some(SideBranch {
+                    branch: child,
+                    ostium_mm: ostium,
+                    direction,
+                    route_arc_mm: route_arcs[k],
+                })
+            })
+            .collect();
+        side_branches.sort_by(|a, b| a.route_arc_mm.total_cmp(&b.route_arc_mm));
+
         Course {
             target: tl,
             field,
@@ -359,7 +417,14 @@ impl Course {
             route_mm,
             route_branches,
             dead_ends,
+            side_branches,
         }
+    }
+
+    /// The branches that leave the route at a joint, ordered along the route (privileged:
+    /// for the scripted expert).
+    pub fn side_branches(&self) -> &[SideBranch] {
+        &self.side_branches
     }
 
     /// Shortest distance along the centerlines from `loc` to the target, mm (anatomy's
@@ -555,6 +620,17 @@ pub(crate) mod tests {
         }
 
         assert_eq!(course.route_branches(), &[0, 1]);
+        // Off the route: the ophthalmic at 40 mm along the route (z = 60) toward −y, and the
+        // A1 at the terminus (80 mm) toward −x.
+        let sb = course.side_branches();
+        assert_eq!(sb.len(), 2);
+        assert_eq!((sb[0].branch, sb[1].branch), (3, 2));
+        assert!(
+            (sb[0].route_arc_mm - 40.0).abs() < 1e-9 && (sb[1].route_arc_mm - 80.0).abs() < 1e-9
+        );
+        assert!((sb[0].direction + DVec3::Y).length() < 1e-9);
+        assert!((sb[1].direction + DVec3::X).length() < 1e-9);
+        assert_eq!(sb[1].ostium_mm, DVec3::new(0.0, 0.0, 100.0));
         let r = course.route_mm();
         assert_eq!(r[0], DVec3::new(0.0, 0.0, 20.0));
         assert_eq!(*r.last().unwrap(), DVec3::new(25.0, 0.0, 100.0));

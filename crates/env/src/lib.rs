@@ -76,7 +76,7 @@ pub use action::{
     GUIDEWIRE_ROTATION, GUIDEWIRE_TRANSLATION,
 };
 pub use controller::{Controller, ControllerInput, PushOnly, RandomController};
-pub use course::{CenterlineLocation, Centerlines, Course};
+pub use course::{CenterlineLocation, Centerlines, Course, SideBranch};
 pub use demo::{
     force_threshold_from_demonstrations, read_demonstrations, tip_force_stats, DemoEpisode,
     DemoEpisodeMeta, DemoManifest, DemoStep, DemoWriter, Demonstrations, TipForceStats,

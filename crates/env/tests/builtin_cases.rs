@@ -39,6 +39,13 @@ fn every_builtin_case_and_side_routes_from_its_ica_to_its_m1() {
                     "{name} {side:?}: targets are ordered along the M1"
                 );
                 last = l;
+                // The A1 leaves the route at the terminus, the last side branch before the M1.
+                let a1 = c
+                    .side_branches()
+                    .iter()
+                    .filter(|sb| case.tree.branches[sb.branch].label.artery == Artery::A1)
+                    .count();
+                assert_eq!(a1, 1, "{name} {side:?}");
                 let route_len: f64 = c.route_mm().windows(2).map(|w| w[0].distance(w[1])).sum();
                 assert!(
                     (route_len - l).abs() < 1e-6,
