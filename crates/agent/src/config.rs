@@ -93,9 +93,12 @@ pub struct SacConfig {
     pub tau: f64,
     /// Tune the entropy temperature α automatically. Default true.
     pub autotune_alpha: bool,
-    /// Initial (or, without autotuning, fixed) temperature α. Default 0.05: CleanRL's 1.0
-    /// (`log α = 0`) suits MuJoCo's rewards of ~1–10 per step; with the paper's rewards
-    /// (~0.01 per step, +1 on success) α = 1 keeps the policy uniform for thousands of updates.
+    /// Initial (or, without autotuning, fixed) temperature α. Default 0.001, so that
+    /// α·|target entropy| ≈ 0.004 matches the size of the paper's per-step rewards (R1:
+    /// −0.005 − 0.001·Δpath). CleanRL's 1.0 (`log α = 0`) suits MuJoCo's rewards of ~1–10
+    /// per step; with R1 even α = 0.05 keeps the policy near uniform for thousands of updates
+    /// (measured on the navigation task with the kinematic stub simulator: 0 % success at
+    /// 3000 steps with 0.05, ≥ 75 % with 0.001).
     pub init_alpha: f64,
     /// Learning rate of `log α` (Adam). Default 1e-3 (CleanRL's `q_lr`, which it uses for α).
     /// Slower tuning hurts goal-reaching tasks: while α·entropy per step exceeds the step
@@ -145,7 +148,7 @@ impl Default for SacConfig {
             gamma: 0.99,
             tau: 0.005,
             autotune_alpha: true,
-            init_alpha: 0.05,
+            init_alpha: 0.001,
             alpha_lr: 1e-3,
             target_entropy: None,
             eval_every_steps: 50_000,

@@ -10,21 +10,22 @@
 
 mod checkpoint;
 mod config;
-mod env;
 mod error;
 mod lstm_cpu;
+mod nav;
 mod nets;
 mod policy;
 mod replay;
 mod sac;
+mod task;
 mod toy;
 mod train;
 
 pub use checkpoint::{Bundle, RngState};
 pub use config::{Compute, SacConfig};
-pub use env::{EnvError, Environment, EpisodeStats, Step};
 pub use error::AgentError;
 pub use lstm_cpu::{exp_approx, sigmoid_approx, tanh_approx, LstmGrads, LstmTape, LstmWeights};
+pub use nav::NavEnv;
 pub use nets::{Actor, Critic, Critics, Lstm, Mlp, NetSizes, LOG_STD_MAX, LOG_STD_MIN};
 pub use policy::{LstmState, PolicySnapshot};
 pub use replay::{Episode, Replay, SequenceBatch, Windows};
@@ -33,6 +34,7 @@ pub use sac::{
     squashed_gaussian, stream_rng, td_target, tensor, Learner, ScalarAdam, UpdateStats,
     STREAM_ACT_BASE, STREAM_EPISODES_BASE, STREAM_INIT, STREAM_LEARN,
 };
+pub use task::{EnvError, Environment, EpisodeStats, Step};
 pub use toy::{PointReach, PointReachParams};
 pub use train::{
     evaluate, load_policy, save_policy, EnvRole, EvalSummary, Finished, MeanSd, Outcome, Progress,

@@ -9,7 +9,7 @@
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use crate::env::{EnvError, Environment, EpisodeStats, Step};
+use crate::task::{EnvError, Environment, EpisodeStats, Step};
 
 /// Parameters of [`PointReach`]. Lengths are in toy units (the arena is `[-1, 1]²`).
 #[derive(Clone, Debug, PartialEq)]

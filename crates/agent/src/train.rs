@@ -32,12 +32,12 @@ use serde::{Deserialize, Serialize};
 
 use crate::checkpoint::{bytes_to_f32s, f32s_to_bytes, Bundle, RngState};
 use crate::config::SacConfig;
-use crate::env::{Environment, EpisodeStats};
 use crate::error::AgentError;
 use crate::nets::Actor;
 use crate::policy::{LstmState, PolicySnapshot};
 use crate::replay::{Episode, Replay};
 use crate::sac::{stream_rng, Learner, UpdateStats, STREAM_ACT_BASE, STREAM_EPISODES_BASE};
+use crate::task::{Environment, EpisodeStats};
 
 /// Which environment a factory is asked for.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -520,7 +520,7 @@ impl<E: Environment> Trainer<E> {
     /// given, receives `config.toml`, `metrics.csv`, `progress.csv`, `checkpoint/`, `best/`.
     pub fn new(
         config: &SacConfig,
-        mut make_env: impl FnMut(EnvRole) -> Result<E, crate::env::EnvError>,
+        mut make_env: impl FnMut(EnvRole) -> Result<E, crate::task::EnvError>,
         run_dir: Option<&Path>,
     ) -> Result<Self, AgentError> {
         let envs = (0..config.n_envs)
@@ -952,7 +952,7 @@ impl<E: Environment> Trainer<E> {
     /// seeds (an error if an environment does not reproduce its observations exactly).
     pub fn resume(
         run_dir: &Path,
-        mut make_env: impl FnMut(EnvRole) -> Result<E, crate::env::EnvError>,
+        mut make_env: impl FnMut(EnvRole) -> Result<E, crate::task::EnvError>,
     ) -> Result<Self, AgentError> {
         let file = run_dir.join("checkpoint").join("checkpoint.bin");
         let b = Bundle::read(&file)?;

@@ -5,9 +5,11 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 mod anatomy;
+mod bench;
 mod bench_learn;
 mod common;
 mod curve;
+mod simulate;
 mod train;
 
 /// endonav: train and evaluate agents that steer a micro-catheter and micro-guidewire
@@ -24,7 +26,11 @@ enum Command {
     /// Vessel anatomy: built-in cases, generator, import/export, pictures.
     #[command(subcommand)]
     Anatomy(anatomy::AnatomyCmd),
-    /// Train a Soft Actor-Critic agent (for now on the toy task: the env crate is not here yet).
+    /// Run the device simulator on a case with scripted actions (or a pilot); write
+    /// fluoroscopy-like frames and a GIF.
+    Simulate(simulate::Args),
+    /// Train a Soft Actor-Critic agent (for now on the toy task: the env crate's physics
+    /// simulator is not here yet).
     Train(train::TrainArgs),
     /// Evaluate a checkpoint with the deterministic policy on fixed seeds.
     Eval(train::EvalArgs),
@@ -33,8 +39,11 @@ enum Command {
     Bench(BenchCmd),
 }
 
+/// `endonav bench ...`: the simulator's benchmarks (bench.rs) and the learner's (bench_learn.rs).
 #[derive(Subcommand, Debug)]
 enum BenchCmd {
+    #[command(flatten)]
+    Sim(bench::BenchCmd),
     /// Gradient updates per second of the learner for the presets.
     Learn(bench_learn::LearnArgs),
     /// End-to-end exploration steps per second while training (worker and learner busy).
@@ -44,8 +53,10 @@ enum BenchCmd {
 fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     match cli.command {
         Command::Anatomy(cmd) => anatomy::run(cmd),
+        Command::Simulate(args) => simulate::run(args),
         Command::Train(args) => train::run_train(args),
         Command::Eval(args) => train::run_eval(args),
+        Command::Bench(BenchCmd::Sim(cmd)) => bench::run(cmd),
         Command::Bench(BenchCmd::Learn(args)) => bench_learn::run_learn(args),
         Command::Bench(BenchCmd::Train(args)) => bench_learn::run_train(args),
     }
