@@ -1,7 +1,13 @@
 //! `endonav train` and `endonav eval`: Soft Actor-Critic runs and evaluation of checkpoints.
 //!
-//! For now the task is the toy point-reaching task (`agent::PointReach`): the real navigation
-//! task (the `env` crate) is not in the workspace yet; `--env` will gain `nav` when it lands.
+//! Tasks (`--env`): the toy point-reaching task (`agent::PointReach`), its memory variant,
+//! and the navigation task of the `env` crate with its kinematic stub simulator
+//! (`nav-stub`, an end-to-end check: the guidewire slides along the route to one target).
+//! Training on the navigation task with the device mechanics (`env`'s physics simulator)
+//! is not wired in yet: that simulator adapter has not landed.
+//!
+//! The task a run uses is saved as `env.toml` in its folder, so `--resume` and `eval`
+//! rebuild the same environments.
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -9,53 +15,133 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
 use agent::{
-    EnvRole, Environment, EvalSummary, MeanSd, Outcome, PointReach, PointReachParams, SacConfig,
-    Trainer,
+    EnvRole, Environment, EvalSummary, MeanSd, NavEnv, Outcome, PointReach, PointReachParams,
+    PolicySnapshot, SacConfig, Trainer,
 };
 use anatomy::render::{Canvas, Rgb};
-use anyhow::{bail, Context, Result};
+use anatomy::Side;
+use anyhow::{anyhow, bail, Context, Result};
+use env::{CaseSet, EnvParams, RewardKind, StubParams, StubSim, TargetSubset};
 use indicatif::{ProgressBar, ProgressStyle};
+use serde::{Deserialize, Serialize};
 
 /// Which task to train or evaluate on.
-#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
 pub enum EnvKind {
-    /// The toy point-reaching task (2-D point, random goal, 4-D action). The real
-    /// navigation task is not available yet (it arrives with the `env` crate).
+    /// The toy point-reaching task (2-D point, random goal, 4-D action).
     Toy,
     /// The toy task with the goal shown only in the first observation: solving it needs
     /// the LSTM's memory (and windows that reach back to the episode start).
     ToyMemory,
+    /// The navigation task (env crate: observations, reward, metrics) on --case, right side,
+    /// target 0, with the kinematic stub simulator (no mechanics): an end-to-end check of
+    /// the pipeline, not the paper's experiment.
+    NavStub,
 }
 
-impl EnvKind {
-    fn params(self) -> PointReachParams {
-        match self {
-            EnvKind::Toy => PointReachParams::default(),
+/// The task of a run, saved as `env.toml` in its folder.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EnvSpec {
+    /// Which task.
+    pub kind: EnvKind,
+    /// The navigation task's definition (nav-* kinds only).
+    pub nav: Option<EnvParams>,
+}
+
+impl EnvSpec {
+    fn new(kind: EnvKind, case: &str, reward: RewardKind) -> Self {
+        let nav = (kind == EnvKind::NavStub).then(|| EnvParams {
+            cases: vec![case.to_string()],
+            sides: vec![Side::Right],
+            targets: TargetSubset::Indices(vec![0]),
+            reward,
+            ..EnvParams::default()
+        });
+        Self { kind, nav }
+    }
+
+    fn toy_params(&self) -> PointReachParams {
+        match self.kind {
             EnvKind::ToyMemory => PointReachParams {
                 goal_visible_steps: Some(1),
                 ..Default::default()
             },
+            _ => PointReachParams::default(),
         }
+    }
+
+    fn save(&self, dir: &Path) -> Result<()> {
+        let p = dir.join("env.toml");
+        let text = toml::to_string(self).context("serialising env.toml")?;
+        std::fs::write(&p, text).with_context(|| format!("writing {}", p.display()))
+    }
+
+    /// `env.toml` from a run folder, or from the parent of a checkpoint folder; a run without
+    /// one (older runs) is the toy task.
+    fn load_near(path: &Path) -> Result<Self> {
+        for dir in [Some(path), path.parent()].into_iter().flatten() {
+            let p = dir.join("env.toml");
+            if p.exists() {
+                let text = std::fs::read_to_string(&p)
+                    .with_context(|| format!("reading {}", p.display()))?;
+                return toml::from_str(&text).with_context(|| format!("parsing {}", p.display()));
+            }
+        }
+        Ok(Self::new(EnvKind::Toy, "", RewardKind::R1))
     }
 }
 
-fn make_env(kind: EnvKind) -> impl FnMut(EnvRole) -> Result<PointReach, agent::EnvError> {
-    move |_role| Ok(PointReach::new(kind.params()))
+fn toy_factory(spec: &EnvSpec) -> impl FnMut(EnvRole) -> Result<PointReach, agent::EnvError> {
+    let params = spec.toy_params();
+    move |_role| Ok(PointReach::new(params.clone()))
+}
+
+/// The stub navigation task: every environment's stub follows the route to the one target.
+fn nav_stub_factory(
+    spec: &EnvSpec,
+) -> Result<impl FnMut(EnvRole) -> Result<NavEnv<StubSim>, agent::EnvError>> {
+    let params = spec
+        .nav
+        .clone()
+        .ok_or_else(|| anyhow!("env.toml: kind nav-stub needs a [nav] table"))?;
+    let cases = Arc::new(CaseSet::load(&params.cases)?);
+    let mut probe = env::Env::new(
+        params.clone(),
+        cases.clone(),
+        StubSim::new(StubParams::default()),
+    )?;
+    probe.reset(Some(0))?;
+    let route = probe
+        .course()
+        .map(|c| c.route_mm().to_vec())
+        .ok_or_else(|| anyhow!("no route"))?;
+    Ok(move |_role| {
+        let stub = StubParams {
+            routes_mm: vec![route.clone()],
+            ..StubParams::default()
+        };
+        NavEnv::build(params.clone(), cases.clone(), StubSim::new(stub))
+    })
 }
 
 /// Arguments of `endonav train`.
 #[derive(clap::Args, Debug)]
 #[command(
-    after_help = "NOTE: until the env crate lands, training runs on the toy point-reaching task \
-(--env toy); the configs/*.toml presets apply unchanged.\n\
-Examples:\n  endonav train --config configs/quick.toml --out runs/quick\n  endonav train --resume runs/quick"
+    after_help = "NOTE: the navigation task with device mechanics is not wired in yet (the env \
+crate's physics simulator adapter has not landed); --env nav-stub runs the real task logic \
+with a kinematic stub.\n\
+Examples:\n  endonav train --config configs/quick.toml --out runs/quick\n  \
+endonav train --config configs/quick.toml --out runs/stub --env nav-stub --case vasc01\n  \
+endonav train --resume runs/quick"
 )]
 pub struct TrainArgs {
     /// Hyperparameters (TOML, see configs/: paper, cpu, quick, toy).
     #[arg(long, required_unless_present = "resume", conflicts_with = "resume")]
     pub config: Option<PathBuf>,
-    /// Run folder to create: config.toml, metrics.csv, progress.csv, checkpoint/, best/,
-    /// learning_curve.png.
+    /// Run folder to create: config.toml, env.toml, metrics.csv, progress.csv, checkpoint/,
+    /// best/, learning_curve.png.
     #[arg(long, required_unless_present = "resume", conflicts_with = "resume")]
     pub out: Option<PathBuf>,
     /// Continue the run in this folder from its last checkpoint (same numbers as an
@@ -72,8 +158,20 @@ pub struct TrainArgs {
     #[arg(long)]
     pub force: bool,
     /// The task.
-    #[arg(long, value_enum, default_value_t = EnvKind::Toy)]
+    #[arg(long, value_enum, default_value_t = EnvKind::Toy, conflicts_with = "resume")]
     pub env: EnvKind,
+    /// Vasculature of the navigation task (built-in name or case JSON).
+    #[arg(long, default_value = "vasc01", conflicts_with = "resume")]
+    pub case: String,
+    /// Reward of the navigation task (r1 … r6; r2, r3, r5, r6 need a reward model).
+    #[arg(long, default_value = "r1", value_parser = parse_reward, conflicts_with = "resume")]
+    pub reward: RewardKind,
+}
+
+fn parse_reward(s: &str) -> Result<RewardKind, String> {
+    toml::Value::String(s.to_lowercase())
+        .try_into()
+        .map_err(|_| format!("unknown reward `{s}` (r1 … r6)"))
 }
 
 /// Run `endonav train`.
@@ -86,20 +184,19 @@ pub fn run_train(args: TrainArgs) -> Result<ExitCode> {
                 eprintln!("\nsecond Ctrl-C: exiting without a checkpoint");
                 std::process::exit(130);
             }
-            eprintln!("\nCtrl-C: finishing the current phase, then writing a checkpoint (Ctrl-C again to abort)");
+            eprintln!(
+                "\nCtrl-C: finishing the current phase, then writing a checkpoint (Ctrl-C again to abort)"
+            );
         })
         .context("installing the Ctrl-C handler")?;
     }
-    let (mut trainer, dir) = match (&args.resume, &args.config, &args.out) {
+    match (&args.resume, &args.config, &args.out) {
         (Some(dir), _, _) => {
-            let t = Trainer::resume(dir, make_env(args.env))
-                .with_context(|| format!("resuming {}", dir.display()))?;
-            eprintln!(
-                "resuming {} at {} exploration steps",
-                dir.display(),
-                t.steps()
-            );
-            (t, dir.clone())
+            let spec = EnvSpec::load_near(dir)?;
+            match spec.kind {
+                EnvKind::Toy | EnvKind::ToyMemory => resume_with(dir, toy_factory(&spec), &stop),
+                EnvKind::NavStub => resume_with(dir, nav_stub_factory(&spec)?, &stop),
+            }
         }
         (None, Some(config), Some(out)) => {
             let mut c = SacConfig::from_toml_file(config)?;
@@ -120,15 +217,51 @@ pub fn run_train(args: TrainArgs) -> Result<ExitCode> {
                 std::fs::remove_dir_all(out)
                     .with_context(|| format!("removing {}", out.display()))?;
             }
-            (
-                Trainer::new(&c, make_env(args.env), Some(out))?,
-                out.clone(),
-            )
+            let spec = EnvSpec::new(args.env, &args.case, args.reward);
+            match spec.kind {
+                EnvKind::Toy | EnvKind::ToyMemory => {
+                    start_with(&c, &spec, out, toy_factory(&spec), &stop)
+                }
+                EnvKind::NavStub => start_with(&c, &spec, out, nav_stub_factory(&spec)?, &stop),
+            }
         }
         _ => bail!("give --config and --out, or --resume"),
-    };
-    let total = trainer.config.total_steps;
-    let bar = ProgressBar::new(total);
+    }
+}
+
+fn start_with<E: Environment>(
+    config: &SacConfig,
+    spec: &EnvSpec,
+    out: &Path,
+    make: impl FnMut(EnvRole) -> Result<E, agent::EnvError>,
+    stop: &AtomicBool,
+) -> Result<ExitCode> {
+    let trainer = Trainer::new(config, make, Some(out))?;
+    spec.save(out)?;
+    drive(trainer, out, stop)
+}
+
+fn resume_with<E: Environment>(
+    dir: &Path,
+    make: impl FnMut(EnvRole) -> Result<E, agent::EnvError>,
+    stop: &AtomicBool,
+) -> Result<ExitCode> {
+    let t = Trainer::resume(dir, make).with_context(|| format!("resuming {}", dir.display()))?;
+    eprintln!(
+        "resuming {} at {} exploration steps",
+        dir.display(),
+        t.steps()
+    );
+    drive(t, dir, stop)
+}
+
+/// Runs the trainer with a progress bar; redraws the learning curve after each evaluation.
+fn drive<E: Environment>(
+    mut trainer: Trainer<E>,
+    dir: &Path,
+    stop: &AtomicBool,
+) -> Result<ExitCode> {
+    let bar = ProgressBar::new(trainer.config.total_steps);
     bar.set_style(
         ProgressStyle::with_template(
             "{elapsed_precise} [{bar:30}] {pos}/{len} steps ({eta}) {msg}",
@@ -138,7 +271,7 @@ pub fn run_train(args: TrainArgs) -> Result<ExitCode> {
     );
     bar.set_position(trainer.steps());
     let title = format!("{} (seed {})", dir.display(), trainer.config.seed);
-    let outcome = trainer.run(&stop, &mut |p| {
+    let outcome = trainer.run(stop, &mut |p| {
         bar.set_position(p.steps);
         let eval = p
             .last_eval_success
@@ -148,7 +281,12 @@ pub fn run_train(args: TrainArgs) -> Result<ExitCode> {
             p.episodes, p.steps_per_s, p.updates_per_s
         ));
         if let Some(e) = &p.eval {
-            bar.println(format!("eval at {} steps: {}", p.steps, summary_line(e)));
+            let line = format!("eval at {} steps: {}", p.steps, summary_line(e));
+            if bar.is_hidden() {
+                eprintln!("{line}");
+            } else {
+                bar.println(line);
+            }
             if let Ok(points) = crate::curve::read_success(&dir.join("metrics.csv")) {
                 if let Err(err) =
                     crate::curve::draw(&points, &title, &dir.join("learning_curve.png"))
@@ -195,74 +333,155 @@ pub struct EvalArgs {
     /// A checkpoint folder: a run's best/ or checkpoint/, or the run folder itself.
     #[arg(long)]
     pub checkpoint: PathBuf,
-    /// Evaluation episodes; episode i starts from seed --seed + i.
+    /// Evaluation episodes (per case for the navigation task); episode i starts from seed
+    /// --seed + i.
     #[arg(long, default_value_t = 80)]
     pub episodes: usize,
     /// Seed of the first episode (default: the run's eval_seed, i.e. its evaluation episodes).
     #[arg(long)]
     pub seed: Option<u64>,
-    /// Vasculatures to evaluate on (real task only; not available until the env crate lands).
+    /// Vasculatures to evaluate on (navigation task; default: the run's own).
     #[arg(long, value_delimiter = ',')]
     pub cases: Vec<String>,
-    /// Print the report as JSON.
+    /// Print the report as JSON (navigation task: the env's metrics summary per case and
+    /// overall, the format the scripted expert reports).
     #[arg(long)]
     pub json: bool,
     /// Write one picture per episode into this folder.
     #[arg(long)]
     pub render: Option<PathBuf>,
-    /// The task.
-    #[arg(long, value_enum, default_value_t = EnvKind::Toy)]
-    pub env: EnvKind,
 }
 
 /// Run `endonav eval`.
 pub fn run_eval(args: EvalArgs) -> Result<ExitCode> {
-    if !args.cases.is_empty() {
-        bail!("--cases needs the real navigation task, which is not available yet (the toy task has no vasculature)");
-    }
     let (config, policy) = agent::load_policy(&args.checkpoint)?;
     let seed = args.seed.unwrap_or(config.eval_seed);
-    let mut envs: Vec<PointReach> = (0..config.eval_envs())
-        .map(|i| make_env(args.env)(EnvRole::Eval(i)))
-        .collect::<Result<_, _>>()
-        .map_err(|e| anyhow::anyhow!("{e}"))?;
-    let results = agent::evaluate(&mut envs, &policy, args.episodes, seed)?;
-    let summary = EvalSummary::of(&results);
-    if let Some(dir) = &args.render {
-        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-        for i in 0..args.episodes {
-            render_toy_episode(
-                &policy,
-                args.env.params(),
-                seed + i as u64,
-                &dir.join(format!("episode_{i:03}.png")),
-            )?;
+    let spec = EnvSpec::load_near(&args.checkpoint)?;
+    match spec.kind {
+        EnvKind::Toy | EnvKind::ToyMemory => {
+            if !args.cases.is_empty() {
+                bail!("--cases applies to the navigation task; this run used the toy task");
+            }
+            let mut envs: Vec<PointReach> = (0..config.eval_envs())
+                .map(|i| toy_factory(&spec)(EnvRole::Eval(i)))
+                .collect::<Result<_, _>>()
+                .map_err(|e| anyhow!("{e}"))?;
+            let results = agent::evaluate(&mut envs, &policy, args.episodes, seed)?;
+            let summary = EvalSummary::of(&results);
+            if let Some(dir) = &args.render {
+                std::fs::create_dir_all(dir)
+                    .with_context(|| format!("creating {}", dir.display()))?;
+                for i in 0..args.episodes {
+                    let out = dir.join(format!("episode_{i:03}.png"));
+                    render_toy_episode(&policy, spec.toy_params(), seed + i as u64, &out)?;
+                }
+            }
+            if args.json {
+                println!("{}", serde_json::to_string_pretty(&summary)?);
+            } else {
+                println!("{}: {}", args.checkpoint.display(), summary_line(&summary));
+                println!("  mean return {}", ms(&summary.ret, ""));
+            }
         }
-    }
-    if args.json {
-        println!("{}", serde_json::to_string_pretty(&summary)?);
-    } else {
-        println!("{}: {}", args.checkpoint.display(), summary_line(&summary));
-        println!("  mean return {}", ms(&summary.ret, ""));
+        EnvKind::NavStub => {
+            if args.render.is_some() {
+                bail!("--render is not available for the navigation task yet");
+            }
+            let base = spec
+                .nav
+                .clone()
+                .ok_or_else(|| anyhow!("env.toml lacks [nav]"))?;
+            let cases = if args.cases.is_empty() {
+                base.cases.clone()
+            } else {
+                args.cases.clone()
+            };
+            let mut per_case = serde_json::Map::new();
+            let mut all = Vec::new();
+            for case in &cases {
+                let case_spec = EnvSpec {
+                    nav: Some(EnvParams {
+                        cases: vec![case.clone()],
+                        ..base.clone()
+                    }),
+                    ..spec.clone()
+                };
+                let mut make = nav_stub_factory(&case_spec)?;
+                let mut env = make(EnvRole::Eval(0)).map_err(|e| anyhow!("{e}"))?;
+                let metrics = nav_episodes(&mut env, &policy, args.episodes, seed)?;
+                let summary = env::summarise(&metrics);
+                if !args.json {
+                    println!(
+                        "{case}: success {:.1} % of {}, procedure time {} s, path ratio {:.3}, mean tip force {:.3} N",
+                        summary.success_rate * 100.0,
+                        summary.episodes,
+                        summary.procedure_time_s.map_or("-".into(), |t| format!("{t:.2}")),
+                        summary.path_ratio,
+                        summary.mean_tip_force_n
+                    );
+                }
+                per_case.insert(case.clone(), serde_json::to_value(&summary)?);
+                all.extend(metrics);
+            }
+            let overall = env::summarise(&all);
+            if args.json {
+                let report = serde_json::json!({ "checkpoint": args.checkpoint, "cases": per_case, "overall": overall });
+                println!("{}", serde_json::to_string_pretty(&report)?);
+            } else {
+                println!(
+                    "overall: success {:.1} % of {}",
+                    overall.success_rate * 100.0,
+                    overall.episodes
+                );
+            }
+        }
     }
     Ok(ExitCode::SUCCESS)
 }
 
+/// Deterministic-policy episodes on the navigation task, episode i from seed `seed + i`.
+fn nav_episodes<S: env::Simulator>(
+    env: &mut NavEnv<S>,
+    policy: &PolicySnapshot,
+    episodes: usize,
+    seed: u64,
+) -> Result<Vec<env::EpisodeMetrics>> {
+    let mut out = Vec::with_capacity(episodes);
+    for i in 0..episodes {
+        let mut obs = env.reset(seed + i as u64).map_err(|e| anyhow!("{e}"))?;
+        let mut state = policy.zero_state();
+        loop {
+            let a = policy.act(&obs, &mut state, None);
+            let s = env.step(&a).map_err(|e| anyhow!("{e}"))?;
+            obs = s.obs;
+            if s.terminated || s.truncated {
+                break;
+            }
+        }
+        out.push(
+            env.metrics()
+                .cloned()
+                .ok_or_else(|| anyhow!("episode {i} has no metrics"))?,
+        );
+    }
+    Ok(out)
+}
+
 /// The toy episode's path (blue), start (grey) and goal disc (green), 400 × 400 px.
 fn render_toy_episode(
-    policy: &agent::PolicySnapshot,
+    policy: &PolicySnapshot,
     params: PointReachParams,
     seed: u64,
     out: &Path,
 ) -> Result<()> {
     let mut env = PointReach::new(params.clone());
-    let mut obs = env.reset(seed).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let mut obs = env.reset(seed).map_err(|e| anyhow!("{e}"))?;
     let goal = [obs[2], obs[3]];
     let mut path = vec![[obs[0], obs[1]]];
     let mut state = policy.zero_state();
     loop {
         let a = policy.act(&obs, &mut state, None);
-        let s = env.step(&a).map_err(|e| anyhow::anyhow!("{e}"))?;
+        let s = env.step(&a).map_err(|e| anyhow!("{e}"))?;
         path.push([s.obs[0], s.obs[1]]);
         obs = s.obs.clone();
         if s.done() {
