@@ -13,7 +13,7 @@
 use std::process::ExitCode;
 
 use anatomy::{CaseLumen, Side};
-use physics::{Action, DeviceAction, SimParams};
+use physics::{Action, DeviceAction};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -47,6 +47,9 @@ pub struct SimArgs {
     /// Random seed.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// Simulator parameters (TOML, any subset of `SimParams`; defaults otherwise).
+    #[arg(long)]
+    pub params: Option<std::path::PathBuf>,
     /// Print one JSON object instead of text.
     #[arg(long)]
     pub json: bool,
@@ -66,7 +69,7 @@ fn bench_sim(args: SimArgs) -> anyhow::Result<ExitCode> {
     let case = crate::common::load_case(&args.case)?;
     let side: Side = args.side.into();
     let lumen = CaseLumen::new(&case)?;
-    let mut params = SimParams::default();
+    let mut params = crate::simulate::load_params(args.params.as_deref())?;
     params.solver.timings = true;
     let (mut sim, ins) = sim_for(&case, side, params)?;
     let targets = case.targets_on(side);
@@ -80,10 +83,13 @@ fn bench_sim(args: SimArgs) -> anyhow::Result<ExitCode> {
     let mut rng = ChaCha8Rng::seed_from_u64(args.seed);
     let (vt, vr) = (params.max_translation_mm_s, params.max_rotation_rad_s);
     let (mut timed, mut wall_s, mut episodes) = (0usize, 0.0f64, 0usize);
+    let mut cpu_s = Some(0.0f64);
     let (mut sum_nodes, mut sum_wire, mut sum_cath, mut iters, mut facts, mut rejected) =
         (0usize, 0.0, 0.0, 0u64, 0u64, 0u64);
     let mut deploy_dist = 0.0;
     let mut timings = physics::StageTimings::default();
+    let mut per_step_iters: Vec<u32> = Vec::with_capacity(args.steps);
+    let mut residuals: Vec<f64> = Vec::with_capacity(args.steps);
     while timed < args.steps {
         let pilot = &pilots[episodes % pilots.len()];
         sim.reset(rng.random_range(0.0..std::f64::consts::TAU), 0.0);
@@ -109,21 +115,42 @@ fn bench_sim(args: SimArgs) -> anyhow::Result<ExitCode> {
             })
             .collect();
         let t0 = std::time::Instant::now();
+        let c0 = thread_cpu_s();
         for a in &actions {
             let o = sim.step(&lumen, a)?;
             sum_nodes += o.stats.nodes;
             sum_wire += o.guidewire_inserted_mm;
             sum_cath += o.catheter_inserted_mm;
             iters += o.stats.iterations as u64;
+            per_step_iters.push(o.stats.iterations);
+            residuals.push(o.stats.residual_n);
             facts += o.stats.factorizations as u64;
             rejected += o.stats.rejected_substeps as u64;
             timings.accumulate(&o.stats.timings);
         }
         wall_s += t0.elapsed().as_secs_f64();
+        cpu_s = match (cpu_s, c0, thread_cpu_s()) {
+            (Some(acc), Some(a), Some(b)) => Some(acc + (b - a)),
+            _ => None,
+        };
         timed += n;
         episodes += 1;
     }
+    // iterations per step: the regular budget is substeps × iterations; steps above it
+    // spent settle or recovery iterations
+    per_step_iters.sort_unstable();
+    let pct = |q: f64| per_step_iters[((per_step_iters.len() - 1) as f64 * q).round() as usize];
+    let regular = params.solver.substeps * params.solver.iterations;
+    let over_budget = per_step_iters.iter().filter(|&&i| i > regular).count();
+    let (_, rej_all, _) = sim.solver_counters();
+    // distance from equilibrium of the outputs: the largest unbalanced nodal force at the
+    // end of each step
+    residuals.sort_unstable_by(f64::total_cmp);
+    let res_pct = |q: f64| residuals[((residuals.len() - 1) as f64 * q).round() as usize];
     let sps = timed as f64 / wall_s;
+    // per core: steps per second of this thread's own CPU time (the same as `sps` on an
+    // idle machine; higher where other processes share the core)
+    let sps_cpu = cpu_s.map(|c| timed as f64 / c);
     let rtf = sps * params.control_dt_s;
     let per_step_us = |s: f64| 1e6 * s / timed as f64;
     let report = serde_json::json!({
@@ -132,6 +159,8 @@ fn bench_sim(args: SimArgs) -> anyhow::Result<ExitCode> {
         "control_steps": timed,
         "episodes": episodes,
         "wall_s": wall_s,
+        "thread_cpu_s": cpu_s,
+        "control_steps_per_cpu_second": sps_cpu,
         "control_steps_per_second": sps,
         "real_time_factor": rtf,
         "mean_nodes": sum_nodes as f64 / timed as f64,
@@ -141,6 +170,14 @@ fn bench_sim(args: SimArgs) -> anyhow::Result<ExitCode> {
         "newton_iterations_per_step": iters as f64 / timed as f64,
         "factorizations_per_step": facts as f64 / timed as f64,
         "rejected_substeps": rejected,
+        "iterations_per_step_p50": pct(0.5),
+        "iterations_per_step_p90": pct(0.9),
+        "iterations_per_step_max": pct(1.0),
+        "share_of_steps_over_regular_iterations": over_budget as f64 / timed as f64,
+        "rejected_damped_newton_steps_all": rej_all,
+        "end_of_step_residual_n_p50": res_pct(0.5),
+        "end_of_step_residual_n_p90": res_pct(0.9),
+        "end_of_step_residual_n_max": res_pct(1.0),
         "stage_us_per_step": {
             "insertion": per_step_us(timings.insertion_s),
             "wall_queries": per_step_us(timings.wall_queries_s),
@@ -158,6 +195,9 @@ fn bench_sim(args: SimArgs) -> anyhow::Result<ExitCode> {
             case.name
         );
         println!("  {sps:.0} control steps/s on one core, real-time factor {rtf:.1}");
+        if let Some(c) = sps_cpu {
+            println!("  {c:.0} control steps per second of this thread's CPU time");
+        }
         println!(
             "  mean {:.0} nodes, wire {:.0} mm, catheter {:.0} mm inserted; {:.1} Newton iterations and {:.1} factorisations per step; {rejected} substeps rolled back",
             sum_nodes as f64 / timed as f64,
@@ -165,6 +205,19 @@ fn bench_sim(args: SimArgs) -> anyhow::Result<ExitCode> {
             sum_cath / timed as f64,
             iters as f64 / timed as f64,
             facts as f64 / timed as f64
+        );
+        println!(
+            "  iterations per step: median {}, 90th percentile {}, max {}; {:.0} % of steps beyond the regular {regular}",
+            pct(0.5),
+            pct(0.9),
+            pct(1.0),
+            100.0 * over_budget as f64 / timed as f64
+        );
+        println!(
+            "  largest unbalanced nodal force at the end of a step: median {:.1e} N, 90th percentile {:.1e} N, max {:.1e} N",
+            res_pct(0.5),
+            res_pct(0.9),
+            res_pct(1.0)
         );
         println!(
             "  per step: insertion {:.0} µs, wall queries {:.0} µs, assembly {:.0} µs, linear solves {:.0} µs, output {:.0} µs",
@@ -176,4 +229,12 @@ fn bench_sim(args: SimArgs) -> anyhow::Result<ExitCode> {
         );
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// CPU time this thread has run, s (Linux: the first field of
+/// `/proc/thread-self/schedstat`, in ns); `None` elsewhere.
+fn thread_cpu_s() -> Option<f64> {
+    let text = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    let ns: f64 = text.split_whitespace().next()?.parse().ok()?;
+    Some(ns * 1e-9)
 }

@@ -63,6 +63,23 @@ pub struct Args {
     /// Skip the PNG frames (write only the GIF).
     #[arg(long)]
     pub gif_only: bool,
+    /// Simulator parameters (TOML, any subset of `SimParams`; defaults otherwise).
+    #[arg(long)]
+    pub params: Option<PathBuf>,
+}
+
+/// Simulator parameters from a TOML file (any subset of the fields), or the defaults.
+pub fn load_params(path: Option<&Path>) -> anyhow::Result<SimParams> {
+    let Some(path) = path else {
+        return Ok(SimParams::default());
+    };
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    let p: SimParams =
+        toml::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
+    p.validate()
+        .with_context(|| format!("checking {}", path.display()))?;
+    Ok(p)
 }
 
 /// Which insertion point.
@@ -289,7 +306,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let case = crate::common::load_case(&args.case)?;
     let side: Side = args.side.into();
     let lumen = CaseLumen::new(&case)?;
-    let (mut sim, ins) = sim_for(&case, side, SimParams::default())?;
+    let (mut sim, ins) = sim_for(&case, side, load_params(args.params.as_deref())?)?;
     sim.reset(args.wire_rotation_rad, 0.0);
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;

@@ -11,9 +11,11 @@
 //! uses the devices' real axial stiffness (effectively inextensible).
 //!
 //! **Solver.** Quasi-static: each substep is a few Newton iterations on the rod's energy
-//! with a banded (O(n)) factorisation, hard unilateral wall contact by projection with
-//! multipliers read off as forces (N), and Coulomb friction by return mapping onto the
-//! friction cone. See [`Sim`] for the step, [`SimParams`] for every setting.
+//! with a banded (O(n)) factorisation; the wall is a stiff compliant unilateral constraint
+//! per node (compliance 1/k_w = 0.01 mm/N, so 10⁻⁵ mm of penetration per millinewton)
+//! whose multiplier is read off as the contact force (N), with predictive contact passes
+//! and a second-order correction onto curved walls; Coulomb friction by return mapping
+//! onto the friction cone. See [`Sim`] for the step, [`SimParams`] for every setting.
 //!
 //! **Units.** Millimetres, seconds, radians and newtons at every boundary (and inside:
 //! E in N/mm² = MPa, E·I in N·mm²). The lumen is seen only through [`anatomy::Lumen`]

@@ -222,16 +222,19 @@ impl Default for MeshParams {
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct SolverParams {
-    /// Solver substeps per control step. Default 4 (1/30 s each, at most 1.33 mm of travel
-    /// per substep at 40 mm/s).
+    /// Solver substeps per control step. Default 2 (1/15 s each, at most 2.67 mm of travel
+    /// per substep at 40 mm/s; the re-meshing carries the shape along, so a substep may
+    /// travel past several nodes).
     pub substeps: u32,
-    /// Most Newton iterations per substep (fewer when converged earlier). Default 3.
+    /// Most regular Newton iterations per substep (fewer when converged earlier). Default 2
+    /// (the settle and recovery iterations below add more where needed).
     /// An unconverged substep carries its state into the next one, like one implicit
     /// step of a heavily damped dynamics.
     pub iterations: u32,
     /// Extra iterations allowed when a substep ends with a node deeper in the wall than
-    /// `max_penetration_mm`; if that does not cure it the step fails with
-    /// [`SimError::NotConverged`]. Default 30.
+    /// `max_penetration_mm` (or far from equilibrium, see `recovery_residual_n`); if that
+    /// does not cure the penetration the substep is rolled back (no actuation in it, see
+    /// [`crate::StepStats::rejected_substeps`]). Default 30.
     pub recovery_iterations: u32,
     /// Convergence needs the largest unbalanced nodal force below this, N. Default 1e-6 N
     /// (contact forces here are 10⁻⁵–10⁻² N).
@@ -255,19 +258,36 @@ pub struct SolverParams {
     pub stick_stiffness_n_per_mm: f64,
     /// Stiffness of the wall constraint, N/mm (its compliance is 1/k): the normal force is
     /// k·(penetration), so the rod surface sits 10⁻⁵ mm in the wall per millinewton at the
-    /// default 100 N/mm.
+    /// default 100 N/mm (10⁻³ mm at the drive's 0.1 N slip force). Much softer walls
+    /// (≈ 2 N/mm) need fewer factorisations per step but converge slowly where the rod is
+    /// pushed along the wall: in the Y-bifurcation test the catheter then jammed behind the
+    /// wire in 3 of 10 runs.
     pub wall_stiffness_n_per_mm: f64,
     /// A Newton step that would drive a free node more than this into the wall is solved
     /// again with that node's wall term (predictive contact), mm. Default 0.01 mm.
     pub contact_margin_mm: f64,
-    /// Most predictive re-solves per Newton iteration. Default 3.
+    /// Most predictive re-solves per Newton iteration. Default 3 (each is one more
+    /// factorisation; without them a step overshoots into the wall and is damped).
     pub contact_passes: u32,
     /// Deepest penetration of the rod surface into the wall accepted at the end of a
     /// substep, mm. Default 0.1 mm (the bound).
     pub max_penetration_mm: f64,
+    /// Most extra Newton iterations for a substep whose regular iterations leave an
+    /// unbalanced nodal force above `settle_residual_n` (e.g. the catheter straightening
+    /// the wire's shaped tip as it advances over it). Default 4.
+    pub settle_iterations: u32,
+    /// Unbalanced nodal force above which the settle iterations are spent, N. Default
+    /// 2e-3 N.
+    pub settle_residual_n: f64,
+    /// A substep that still ends with an unbalanced nodal force above this counts as
+    /// jammed: the devices are not advanced in the next substep (withdrawal and rotation
+    /// go on) until the rod has relaxed, as a drive slips on a device that does not
+    /// follow. Default 3e-3 N.
+    pub jam_residual_n: f64,
     /// A substep that ends with an unbalanced nodal force above this gets the recovery
-    /// iterations too, N. Default 0.05 N (far from equilibrium; smaller residuals are left
-    /// to the next substeps, like the lag of a damped dynamics).
+    /// iterations too, N. Default 0.2 N (far from equilibrium: twice the drive's slip
+    /// force; smaller residuals are left to the next substeps, like the lag of a damped
+    /// dynamics).
     pub recovery_residual_n: f64,
     /// Keep the negative geometric stiffness of compressed segments in the Newton matrix
     /// (a modified Cholesky then turns negative pivots positive). Default false: the
@@ -278,8 +298,10 @@ pub struct SolverParams {
     pub geometric_stiffness: bool,
     /// Use the exact bending Hessian (Gauss–Newton plus the curvature's second derivatives
     /// times the curvature error, by finite differences of the analytic gradients) instead
-    /// of Gauss–Newton alone. Default true: a rod held far from its rest shape (a shaped tip
-    /// pressed on a wall) then converges quadratically instead of linearly.
+    /// of Gauss–Newton alone. Default false: the exact Hessian converges faster for a
+    /// shaped tip held far from its rest shape, but costs a quarter more per step and
+    /// stalled (indefinite steps among many contacts) when a rod is pushed into a dead end,
+    /// where Gauss–Newton converges.
     pub exact_bending_hessian: bool,
     /// Measure wall-clock time per stage into [`crate::StepStats`]. Default true.
     pub timings: bool,
@@ -288,9 +310,12 @@ pub struct SolverParams {
 impl Default for SolverParams {
     fn default() -> Self {
         SolverParams {
-            substeps: 4,
-            iterations: 3,
+            substeps: 2,
+            iterations: 2,
             recovery_iterations: 30,
+            settle_iterations: 4,
+            settle_residual_n: 2e-3,
+            jam_residual_n: 3e-3,
             tolerance_n: 1e-6,
             step_tolerance_mm: 1e-4,
             damping_n_per_mm: 0.0,
@@ -300,9 +325,9 @@ impl Default for SolverParams {
             contact_margin_mm: 0.01,
             contact_passes: 3,
             max_penetration_mm: 0.1,
-            recovery_residual_n: 0.05,
+            recovery_residual_n: 0.2,
             geometric_stiffness: false,
-            exact_bending_hessian: true,
+            exact_bending_hessian: false,
             timings: true,
         }
     }
@@ -421,6 +446,8 @@ impl SimParams {
             ("solver.wall_stiffness_n_per_mm", s.wall_stiffness_n_per_mm),
             ("solver.max_penetration_mm", s.max_penetration_mm),
             ("solver.recovery_residual_n", s.recovery_residual_n),
+            ("solver.settle_residual_n", s.settle_residual_n),
+            ("solver.jam_residual_n", s.jam_residual_n),
         ];
         for (name, v) in positive {
             if !(v.is_finite() && v > 0.0) {

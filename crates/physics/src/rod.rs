@@ -185,6 +185,21 @@ fn interpolate(s: &[f64], x: &[DVec3], t: &[DVec3], dir: DVec3, q: f64, hint: &m
     x[k] * h00 + t[k] * (h10 * h) + x[k + 1] * h01 + t[k + 1] * (h11 * h)
 }
 
+/// Spherical interpolation between unit vectors `a` and `b` (u ∈ [0, 1]).
+#[inline]
+fn slerp(a: DVec3, b: DVec3, u: f64) -> DVec3 {
+    let c = a.dot(b).clamp(-1.0, 1.0);
+    let w = c.acos();
+    if w < 1e-9 {
+        return (a + (b - a) * u).normalize_or(a);
+    }
+    let sw = w.sin();
+    if sw < 1e-9 {
+        return a;
+    }
+    (a * ((1.0 - u) * w).sin() + b * (u * w).sin()) / sw
+}
+
 /// Length of [a, b] ∩ [c, d] (0 if disjoint).
 #[inline]
 fn overlap(a: f64, b: f64, c: f64, d: f64) -> f64 {
@@ -384,20 +399,12 @@ impl Rod {
         let old_end = *self.s_old.last().unwrap_or(&0.0);
         self.x.clear();
         self.anchor.clear();
-        let mut hint = 0;
         let mut first_new = self.s.len();
         for (k, &q) in self.s.iter().enumerate() {
-            if q > old_end + 1e-12 && first_new == self.s.len() {
+            if q > old_end + 1e-12 {
                 first_new = k;
+                break;
             }
-            self.x.push(interpolate(
-                &self.s_old,
-                &self.x_old,
-                &self.tan_old,
-                self.dir,
-                q,
-                &mut hint,
-            ));
         }
         let mut hint_a = 0;
         for &q in &self.s {
@@ -415,29 +422,50 @@ impl Rod {
                 &mut hint_a,
             ));
         }
-        self.x[0] = self.base;
-        // Interpolating a curved polyline at shifted abscissae shortens or lengthens its
-        // chords (≈ φ²/16 for a turning φ per joint: 2·10⁻³ in the shaped tip), which the
-        // stiff axial term would answer with spurious forces. Rebuild the edges from the
-        // base with their interpolated directions and the old edges' strain.
+        // The new centreline, walked from the base: each new edge takes the direction the
+        // old centreline had at its midpoint (slerp between the old edges' directions, which
+        // sit at their midpoints) and the old strain there. Re-sampling a curved polygon
+        // this way keeps its turning per unit length — a shaped tip shifted along the rod
+        // stays its exact rest polygon — where interpolating positions would not (it left
+        // ~20 mN of spurious bending force at the tip every substep). Shaft nodes that did
+        // not move along the rod come out where they were.
         let n_old = self.x_old.len() - 1;
+        self.x.push(self.base);
         let mut j = 0usize;
-        let mut prev_interp = self.x[0];
-        for k in 0..self.x.len() - 1 {
+        let mid_old = |s_old: &[f64], i: usize| 0.5 * (s_old[i] + s_old[i + 1]);
+        for k in 0..self.s.len() - 1 {
             let mid = 0.5 * (self.s[k] + self.s[k + 1]);
-            let strain = if n_old == 0 || mid >= old_end {
-                0.0
+            let (t, strain) = if n_old == 0 {
+                (self.dir, 0.0)
             } else {
-                while j + 1 < n_old && self.s_old[j + 1] <= mid {
+                while j + 1 < n_old && mid_old(&self.s_old, j + 1) <= mid {
                     j += 1;
                 }
-                let l0 = self.s_old[j + 1] - self.s_old[j];
-                self.x_old[j + 1].distance(self.x_old[j]) / l0 - 1.0
+                let t_j = (self.x_old[j + 1] - self.x_old[j]).normalize_or(self.dir);
+                let t = if j + 1 < n_old && mid > mid_old(&self.s_old, j) {
+                    let t_n = (self.x_old[j + 2] - self.x_old[j + 1]).normalize_or(t_j);
+                    let (m0, m1) = (mid_old(&self.s_old, j), mid_old(&self.s_old, j + 1));
+                    slerp(t_j, t_n, ((mid - m0) / (m1 - m0)).clamp(0.0, 1.0))
+                } else {
+                    t_j
+                };
+                // strain of the old edge that holds the midpoint (none beyond the old end)
+                let i = self
+                    .s_old
+                    .partition_point(|&v| v <= mid)
+                    .saturating_sub(1)
+                    .min(n_old - 1);
+                let strain = if mid >= old_end {
+                    0.0
+                } else {
+                    let l0 = self.s_old[i + 1] - self.s_old[i];
+                    self.x_old[i + 1].distance(self.x_old[i]) / l0 - 1.0
+                };
+                (t, strain)
             };
-            let e = self.x[k + 1] - prev_interp;
-            prev_interp = self.x[k + 1];
             let len = (self.s[k + 1] - self.s[k]) * (1.0 + strain);
-            self.x[k + 1] = self.x[k] + e.normalize_or(self.dir) * len;
+            let next = self.x[k] + t * len;
+            self.x.push(next);
         }
         first_new.max(1)
     }
@@ -505,6 +533,38 @@ impl Rod {
         let mut tb = std::mem::take(&mut self.turn_b);
         self.rest_turns(p, old.0, old.1, &mut ta);
         self.rest_turns(p, new.0, new.1, &mut tb);
+        // joints reaching past the old distal end were not bent to their old rest (the old
+        // tip node has no joint, the new material was extended straight): bend those from
+        // their actual turning instead
+        let old_end = self.s_old.last().copied().unwrap_or(0.0);
+        self.update_frames();
+        for k in 0..n {
+            let b = 0.5 * (self.s[k] + self.s[k + 1]);
+            if b > old_end - 1e-9 {
+                let e1 = if k == 0 {
+                    self.dir
+                } else {
+                    self.x[k] - self.x[k - 1]
+                };
+                let e2 = self.x[k + 1] - self.x[k];
+                let (m1, m2) = if k == 0 {
+                    (self.u0, self.v0)
+                } else {
+                    (self.m1[k - 1], self.m2[k - 1])
+                };
+                let d = e1.length() * e2.length() + e1.dot(e2);
+                if d > 1e-12 {
+                    let kb = e1.cross(e2) * (2.0 / d);
+                    let len = kb.length();
+                    let scale = if len > 1e-15 {
+                        2.0 * (0.5 * len).atan() / len
+                    } else {
+                        1.0
+                    };
+                    ta[k] = [kb.dot(m1) * scale, kb.dot(m2) * scale];
+                }
+            }
+        }
         // only within the distal fine zone: further back, turning a joint swings a long
         // distal rod into the wall (the inner device moving inside the outer one changes the
         // blended rest curvature there), and the solver does better from the unbent guess
@@ -516,7 +576,6 @@ impl Rod {
         let moved = match first {
             None => self.x.len(),
             Some(first) => {
-                self.update_frames();
                 let mut rot = DQuat::IDENTITY;
                 let mut prev_old = self.x[first];
                 for k in first..n {

@@ -6,7 +6,16 @@
 //! and friction, warm-started from the previous substep. When a substep's iterations do
 //! not reach equilibrium, the next substep continues from there, which behaves like one
 //! implicit step of a heavily damped dynamics (SOFA's BeamAdapter takes one linear solve per
-//! 6 ms step; here a substep is 33 ms with up to three).
+//! 6 ms step; here a substep is 67 ms with two regular iterations, up to four more while
+//! the unbalanced force exceeds 2 mN and up to thirty to recover from a penetration).
+//!
+//! **Drive slip and jams.** A base that already pushes with more than
+//! [`SimParams::max_push_force_n`] does not advance further, and a substep that ends
+//! further from equilibrium than [`crate::SolverParams::jam_residual_n`] pauses insertion
+//! for the next substep (withdrawal and rotation go on): the commanded travel is then not
+//! all delivered, as with a real drive on a device that does not follow. A substep whose
+//! recovery fails is rolled back (counted in [`StepStats::rejected_substeps`]); only
+//! non-finite numbers and invalid input are errors.
 
 use std::time::Instant;
 
@@ -23,10 +32,6 @@ use crate::solver::{Assembly, Solver};
 /// A substep that ends with an edge stretched or compressed by more than this fails: the
 /// devices are effectively inextensible, so such a state is no longer physical.
 const MAX_STRAIN: f64 = 0.3;
-
-/// A substep that ends with more unbalanced force than this (N) counts as jammed: the
-/// devices are not advanced further until the rod has relaxed.
-const JAM_RESIDUAL_N: f64 = 3e-3;
 
 /// A pre-bend that would put a node deeper than this into the wall is undone, mm.
 const PREBEND_MAX_PENETRATION_MM: f64 = 0.02;
@@ -261,8 +266,12 @@ impl Sim {
             let backup_dev = (self.wire, self.cath);
             self.apply_insertion(lumen, &a, dt);
             watch.lap(&mut stats.timings.insertion_s);
-            let (iters, asm, converged) =
-                self.iterate(lumen, p.solver.iterations, &mut stats.timings)?;
+            let (iters, asm, converged) = self.iterate(
+                lumen,
+                p.solver.iterations,
+                p.solver.settle_iterations,
+                &mut stats.timings,
+            )?;
             let (iters, asm, rejected) =
                 match self.ensure_inside(lumen, iters, asm, &mut stats.timings) {
                     Ok((i, a)) => (i, a, false),
@@ -293,7 +302,7 @@ impl Sim {
                 stats.penetration_mm.max(asm.penetration_mm)
             };
             stats.residual_n = asm.residual_n;
-            self.jammed = rejected || asm.residual_n > JAM_RESIDUAL_N;
+            self.jammed = rejected || asm.residual_n > p.solver.jam_residual_n;
             stats.contacts = asm.active;
             tip_max = tip_max.max(self.tip_force_n().length());
         }
@@ -325,7 +334,7 @@ impl Sim {
         // converges at once (the frames then belong to the equilibrium)
         let mut total = 0;
         loop {
-            let (iters, asm, converged) = self.iterate(lumen, max_iterations - total, &mut t)?;
+            let (iters, asm, converged) = self.iterate(lumen, max_iterations - total, 0, &mut t)?;
             total += iters;
             if !converged || total >= max_iterations {
                 self.refresh_outputs();
@@ -364,6 +373,16 @@ impl Sim {
     /// Inserted length of a device, mm.
     pub fn inserted_length_mm(&self, device: Device) -> f64 {
         self.device(device).length_mm
+    }
+
+    /// Solver counters: (factorisations, rejected damped steps, predictive contact passes)
+    /// since the simulator was made (diagnostics).
+    pub fn solver_counters(&self) -> (u64, u64, u64) {
+        (
+            self.solver.factorizations,
+            self.solver.rejects,
+            self.solver.pass_count,
+        )
     }
 
     /// Base rotation of a device, rad.
@@ -479,6 +498,23 @@ impl Sim {
         if first_bent < self.rod.x.len() && deep(&self.rod, first_bent) {
             self.rod.x.copy_from_slice(&self.unbent);
         }
+        // nodes the catheter has just covered are thicker now (0.285 instead of 0.178 mm
+        // radius): where that puts them in the wall they are moved in by the difference
+        // (a wire lying on the wall would otherwise start the substep with k_w·0.1 mm of
+        // wall force)
+        if dc > 0.0 {
+            for k in 1..self.rod.x.len() {
+                let q = self.rod.s[k];
+                if q <= old_c.length_mm || !self.rod.cath_outer[k] {
+                    continue;
+                }
+                let w = lumen.wall(self.rod.x[k]);
+                let g = w.signed_distance_mm + self.rod.radius[k];
+                if g > 0.0 {
+                    self.rod.x[k] -= w.normal * g;
+                }
+            }
+        }
         // a tip pushed head-on, deep into a wall (more than half its last edge), spreads the
         // extra length over the rod instead; other new tip nodes in the wall are pulled
         // onto it (the wall term of the energy does the rest)
@@ -489,22 +525,37 @@ impl Sim {
                 self.rod.squeeze_into_old();
             }
         }
+        // (pulled onto the wall, then put back at its edge length from the previous node
+        // and pulled on again: a shortened last edge would cost ~E·A/ℓ·Δ ≈ 1 N of spurious
+        // axial force)
         for k in first_new.max(1)..self.rod.x.len() {
             let w = lumen.wall(self.rod.x[k]);
             let g = w.signed_distance_mm + self.rod.radius[k];
             if g > 0.0 {
-                self.rod.x[k] -= w.normal * g;
+                let onto = self.rod.x[k] - w.normal * g;
+                let prev = self.rod.x[k - 1];
+                let len = self.rod.rest_len[k - 1];
+                let mut q = prev + (onto - prev).normalize_or(self.rod.dir) * len;
+                let w2 = lumen.wall(q);
+                let g2 = w2.signed_distance_mm + self.rod.radius[k];
+                if g2 > 0.0 {
+                    q -= w2.normal * g2;
+                }
+                self.rod.x[k] = q;
             }
         }
         self.solver.positions_changed();
     }
 
-    /// Stage 3: Newton iterations until converged or `max_iters` spent. Returns the
-    /// iterations, the final assembly (at the final positions) and whether it converged.
+    /// Stage 3: Newton iterations until converged or `max_iters` spent, then up to
+    /// `settle_iters` more while the unbalanced force stays above the settle threshold.
+    /// Returns the iterations, the final assembly (at the final positions) and whether it
+    /// converged.
     fn iterate<L: Lumen + ?Sized>(
         &mut self,
         lumen: &L,
         max_iters: u32,
+        settle_iters: u32,
         t: &mut StageTimings,
     ) -> Result<(u32, Assembly, bool), SimError> {
         let p = self.params;
@@ -520,8 +571,18 @@ impl Sim {
             if iters == 0 {
                 self.rod.update_frames();
             }
-            let more = iters < max_iters;
-            let asm = self.solver.assemble(&self.rod, lumen, &p, more);
+            let mut more = iters < max_iters;
+            let mut asm = self.solver.assemble(&self.rod, lumen, &p, more);
+            if !more
+                && iters < max_iters + settle_iters
+                && asm.residual_n > p.solver.settle_residual_n
+                && asm.residual_n.is_finite()
+            {
+                // far from equilibrium after the regular iterations: settle a little more
+                // (assembled again, now with the matrix)
+                more = true;
+                asm = self.solver.assemble(&self.rod, lumen, &p, true);
+            }
             watch.lap(&mut t.assembly_s);
             if !asm.residual_n.is_finite() || !asm.penetration_mm.is_finite() {
                 return Err(SimError::NonFinite("assembly"));
@@ -566,7 +627,7 @@ impl Sim {
         if !bad(&asm) {
             return Ok((iters, asm));
         }
-        let (more, asm2, _) = self.iterate(lumen, p.solver.recovery_iterations, t)?;
+        let (more, asm2, _) = self.iterate(lumen, p.solver.recovery_iterations, 0, t)?;
         if asm2.penetration_mm > p.solver.max_penetration_mm || asm2.max_strain > MAX_STRAIN {
             return Err(SimError::NotConverged {
                 iterations: iters + more,
@@ -624,5 +685,53 @@ impl Sim {
         out.tip_force_n = self.tip_force_n();
         out.tip_force_max_n = tip_max.max(out.tip_force_n.length());
         out.base_force_n = self.solver.base_force_n;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::tube::FreeSpace;
+
+    /// In free space the guess after advancing (and turning) a relaxed shaped wire is
+    /// already close to its new equilibrium (the re-meshing keeps the tip polygon; the
+    /// pre-bend moves the rest shape with the material).
+    #[test]
+    fn free_space_guess_after_advancing_is_in_equilibrium() {
+        let mut p = SimParams::default();
+        p.solver.timings = false;
+        p.solver.tolerance_n = 1e-12;
+        p.solver.step_tolerance_mm = 1e-10;
+        let mut sim = Sim::new(
+            p,
+            Insertion {
+                point_mm: DVec3::ZERO,
+                direction: DVec3::Z,
+            },
+        )
+        .unwrap();
+        sim.deploy_straight(12.0, 0.0).unwrap();
+        sim.relax(&FreeSpace, 200).unwrap();
+        let a = Action {
+            guidewire: DeviceAction {
+                translation_mm_s: 30.0,
+                rotation_rad_s: 1.0,
+            },
+            ..Action::default()
+        };
+        for _ in 0..3 {
+            sim.apply_insertion(&FreeSpace, &a, p.substep_dt_s());
+            sim.solver.query(&sim.rod, &FreeSpace);
+            sim.rod.update_frames();
+            let asm = sim.solver.assemble(&sim.rod, &FreeSpace, &p, false);
+            // (it was 2·10⁻² N before the re-meshing kept the tip polygon and the pre-bend
+            // took the old tip's actual turning; what is left comes from the rotation)
+            assert!(
+                asm.residual_n < 1e-4,
+                "residual of the guess {:.3e} N",
+                asm.residual_n
+            );
+            sim.relax(&FreeSpace, 200).unwrap();
+        }
     }
 }

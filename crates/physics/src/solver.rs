@@ -42,8 +42,13 @@ const WALL_CURVATURE_PROBE_MM: f64 = 0.05;
 /// Free nodes closer than this to the wall enter the predictive contact set, mm.
 const NEAR_WALL_MM: f64 = 0.1;
 
-/// Most damping increases (×8 each) per Newton step before giving up.
-const MAX_DAMPING_TRIES: u32 = 12;
+/// Damping factor after an accepted step (divide) and a rejected one (multiply): gentle
+/// decreases keep the damping near the level the contacts need, so few steps are rejected.
+const DAMPING_DOWN: f64 = 2.0;
+const DAMPING_UP: f64 = 4.0;
+
+/// Most damping increases per Newton step before giving up.
+const MAX_DAMPING_TRIES: u32 = 16;
 
 /// Damping after a first rejected step, N/mm (about the bending stiffness of a long shaft
 /// segment); it grows ×8 per rejection, up to ~10⁴ N/mm: a tiny gradient step.
@@ -93,6 +98,10 @@ pub(crate) struct Solver {
     pub factorizations: u64,
     /// `predicted` belongs to the current node layout.
     pins_valid: bool,
+    /// Rejected damped steps so far (statistics).
+    pub rejects: u64,
+    /// Predictive contact passes so far (statistics).
+    pub pass_count: u64,
 }
 
 #[inline]
@@ -570,6 +579,7 @@ impl Solver {
                     break;
                 }
                 passes += 1;
+                self.pass_count += 1;
             }
             self.trial_positions(rod, alpha);
             self.trial_gap.resize(n + 1, 0.0);
@@ -603,7 +613,7 @@ impl Solver {
             let m_trial = self.merit(rod, &self.trial, &self.trial_gap, p);
             let accept = max_d * alpha <= 1e-9 || m_trial <= m0 + 1e-14 * (1.0 + m0.abs());
             if accept {
-                self.damping = (self.damping / 10.0).max(s.damping_n_per_mm);
+                self.damping = (self.damping / DAMPING_DOWN).max(s.damping_n_per_mm);
                 if self.damping < 1e-9 {
                     self.damping = s.damping_n_per_mm;
                 }
@@ -616,7 +626,8 @@ impl Solver {
                 self.query_valid = true;
                 return Ok(Some(max_d * alpha));
             }
-            self.damping = (self.damping * 8.0).max(MIN_REJECT_DAMPING_N_PER_MM);
+            self.rejects += 1;
+            self.damping = (self.damping * DAMPING_UP).max(MIN_REJECT_DAMPING_N_PER_MM);
         }
         // no damping found a lower energy: keep the positions
         self.grad.copy_from_slice(&self.grad0);

@@ -4,8 +4,8 @@
 //!
 //! The default test runs 200 steps per case and side (4 800 control steps, about 5 s in
 //! release on one core). The full run — 100 000 control steps — is
-//! `random_actions_100k_steps` (ignored by default: about two minutes in release on one
-//! core, longer on a shared CI runner); run it with
+//! `random_actions_100k_steps` (ignored by default, to keep every test to seconds: about
+//! 30 s in release on one core, longer on a shared CI runner); run it with
 //! `cargo test -p endonav-physics --release --test robustness -- --ignored`.
 //!
 //! Actions are uniform in ±(speed limits) for both devices, like the env's random
@@ -114,7 +114,7 @@ fn random_actions_over_all_built_in_cases() {
 }
 
 #[test]
-#[ignore = "the issue's full 100 000 control steps: about two minutes in release"]
+#[ignore = "the issue's full 100 000 control steps: about 30 s in release"]
 fn random_actions_100k_steps() {
     let t = run(100_000_usize.div_ceil(24), 2);
     assert!(t.steps >= 100_000);

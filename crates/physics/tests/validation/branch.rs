@@ -107,17 +107,24 @@ fn steer_into(theta0: f64, toward: f64, p: SimParams) -> (Option<usize>, Option<
         still,
     );
     let wire_branch = branch_of(&lumen, sim.tip_mm(Device::Guidewire));
-    // then the catheter over the wire, to 38 mm (8 mm past the junction)
-    drive(
-        &mut sim,
-        &lumen,
-        8,
-        still,
-        DeviceAction {
-            translation_mm_s: 35.625,
-            rotation_rad_s: 0.0,
-        },
-    );
+    // then the catheter over the wire, to 38 mm (8 mm past the junction): 8 control steps
+    // at full command, and up to 8 more where the drive held it back while the rod caught
+    // up (a substep far from equilibrium pauses insertion)
+    for _ in 0..16 {
+        if sim.inserted_length_mm(Device::Catheter) >= 38.0 - 1e-9 {
+            break;
+        }
+        drive(
+            &mut sim,
+            &lumen,
+            1,
+            still,
+            DeviceAction {
+                translation_mm_s: 35.625,
+                rotation_rad_s: 0.0,
+            },
+        );
+    }
     let cath_branch = branch_of(&lumen, sim.tip_mm(Device::Catheter));
     // every node stays inside the lumen
     for x in sim.nodes_mm() {

@@ -3,9 +3,15 @@
 use glam::DVec3;
 use physics::{Insertion, Sim, SimParams, TipShape};
 
-/// Default parameters with a tight convergence tolerance (the tests compare equilibria).
+/// Default parameters with a tight convergence tolerance and enough iterations per substep
+/// to reach it: the tests compare equilibria with theory. (The defaults trade accuracy per
+/// control step for speed: two substeps of two regular iterations each, a few more while
+/// far from equilibrium; the rest of the way is made up over the following steps, like the
+/// lag of a damped dynamics.)
 pub fn tight_params() -> SimParams {
     let mut p = SimParams::default();
+    p.solver.substeps = 4;
+    p.solver.iterations = 12;
     p.solver.tolerance_n = 1e-11;
     p.solver.step_tolerance_mm = 1e-9;
     p.solver.timings = false;

@@ -33,10 +33,14 @@ fn straight_rod_pressed_on_an_end_wall_carries_ea_delta_over_l() {
     sim.relax(&tube, 200).expect("converges");
     let wall = total_wall_force(&sim);
     let base = sim.base_force_n();
-    let theory = ea * delta / l;
+    // the wall is a compliant constraint (1/k_w) in series with the rod (L/E·A)
+    let kw = sim.params().solver.wall_stiffness_n_per_mm;
+    let theory = delta / (l / ea + 1.0 / kw);
     eprintln!(
-        "end wall: wall force {:.6e} N, base push {:.6e} N, E·A·δ/L = {theory:.6e} N",
-        -wall.z, base.z
+        "end wall: wall force {:.6e} N, base push {:.6e} N, δ/(L/E·A + 1/k_w) = {theory:.6e} N (E·A·δ/L = {:.6e} N)",
+        -wall.z,
+        base.z,
+        ea * delta / l
     );
     assert!(rel(-wall.z, theory) < 0.02, "wall force vs theory");
     assert!(
