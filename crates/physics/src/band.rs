@@ -35,7 +35,6 @@ impl Band {
     }
 
     /// Order of the matrix.
-    #[cfg(test)]
     pub fn order(&self) -> usize {
         self.n
     }
@@ -58,12 +57,21 @@ impl Band {
     #[inline]
     pub fn add_block(&mut self, p: usize, q: usize, m: &[[f64; 3]; 3]) {
         debug_assert!(q <= p && p - q <= 2);
-        for (i, row) in m.iter().enumerate() {
-            let r = 3 * p + i;
-            for (j, v) in row.iter().enumerate() {
-                let c = 3 * q + j;
-                if c <= r {
-                    self.rows[r][c + HALF_BAND - r] += *v;
+        // entry (3p + i, 3q + j) sits at position 3q + j + 8 − 3p − i of row 3p + i
+        let off = HALF_BAND + 3 * q - 3 * p;
+        let rows: &mut [[f64; W]; 3] = (&mut self.rows[3 * p..3 * p + 3])
+            .try_into()
+            .expect("3 rows");
+        if p == q {
+            for i in 0..3 {
+                for j in 0..=i {
+                    rows[i][off + j - i] += m[i][j];
+                }
+            }
+        } else {
+            for i in 0..3 {
+                for j in 0..3 {
+                    rows[i][off + j - i] += m[i][j];
                 }
             }
         }
@@ -94,6 +102,13 @@ impl Band {
         self.rows.extend_from_slice(&other.rows);
     }
 
+    /// Copy rows `from..n` of `other` (same size) into this matrix.
+    pub fn copy_rows_from(&mut self, other: &Band, from: usize) {
+        debug_assert_eq!(self.n, other.n);
+        let from = from.min(other.n);
+        self.rows[from..other.n].copy_from_slice(&other.rows[from..other.n]);
+    }
+
     /// In-place Cholesky factorisation A = L·Lᵀ, modified so that it never fails: a pivot
     /// below `rel_floor · A_kk` (or below `abs_floor`) is replaced by
     /// max(|pivot|, flip_floor·A_kk, rel_floor·A_kk, abs_floor) — with `flip_floor` ≈ 1 a
@@ -102,21 +117,50 @@ impl Band {
     /// pivots (0 when A was safely positive definite). The diagonal of the factor holds
     /// the reciprocals of L's diagonal.
     pub fn factor_modified(&mut self, rel_floor: f64, abs_floor: f64, flip_floor: f64) -> usize {
+        self.factor_modified_from(0, rel_floor, abs_floor, flip_floor)
+    }
+
+    /// As [`Band::factor_modified`], for rows `from..n` only: rows before `from` must already
+    /// hold the factor of a matrix that agrees with this one there (row r of L depends only
+    /// on rows ≤ r of A), so refactoring after a change confined to rows ≥ `from` gives
+    /// the same factor, bit for bit, as refactoring it all.
+    pub fn factor_modified_from(
+        &mut self,
+        from: usize,
+        rel_floor: f64,
+        abs_floor: f64,
+        flip_floor: f64,
+    ) -> usize {
         let n = self.n;
         let mut modified = 0;
-        for r in 0..n {
+        for r in from.min(n)..n {
             let mut row = self.rows[r];
             let j0 = HALF_BAND.saturating_sub(r);
-            for j in j0..HALF_BAND {
-                // column c = r − 8 + j; L[r][k]·L[c][k] over k < c, with row c's entry for
-                // k at position t + 8 − j when row r's is at t
-                let c = r + j - HALF_BAND;
-                let rc = &self.rows[c];
-                let mut s = row[j];
-                for t in j0..j {
-                    s -= row[t] * rc[t + HALF_BAND - j];
+            if j0 == 0 {
+                // a full row (all but the first 8): constant loop bounds, which the compiler
+                // unrolls (the same operations in the same order as the general loop)
+                let prev: &[[f64; W]; HALF_BAND] =
+                    (&self.rows[r - HALF_BAND..r]).try_into().expect("8 rows");
+                for j in 0..HALF_BAND {
+                    let rc = &prev[j];
+                    let mut s = row[j];
+                    for t in 0..j {
+                        s -= row[t] * rc[t + HALF_BAND - j];
+                    }
+                    row[j] = s * rc[HALF_BAND];
                 }
-                row[j] = s * rc[HALF_BAND];
+            } else {
+                for j in j0..HALF_BAND {
+                    // column c = r − 8 + j; L[r][k]·L[c][k] over k < c, with row c's entry
+                    // for k at position t + 8 − j when row r's is at t
+                    let c = r + j - HALF_BAND;
+                    let rc = &self.rows[c];
+                    let mut s = row[j];
+                    for t in j0..j {
+                        s -= row[t] * rc[t + HALF_BAND - j];
+                    }
+                    row[j] = s * rc[HALF_BAND];
+                }
             }
             let diag = row[HALF_BAND];
             let mut s = diag;
@@ -143,21 +187,22 @@ impl Band {
         self.pad.resize(n + HALF_BAND, 0.0);
         let y = &mut self.pad;
         // forward: L y = b (y[r + 8] holds y_r)
-        for r in 0..n {
-            let row = &self.rows[r];
+        // (fixed-size windows of y: no bounds checks in the inner loops)
+        for (r, row) in self.rows[..n].iter().enumerate() {
+            let win: &mut [f64; W] = (&mut y[r..r + W]).try_into().expect("9 entries");
             let mut s = b[r];
             for t in 0..HALF_BAND {
-                s -= row[t] * y[r + t];
+                s -= row[t] * win[t];
             }
-            y[r + HALF_BAND] = s * row[HALF_BAND];
+            win[HALF_BAND] = s * row[HALF_BAND];
         }
         // backward: Lᵀ x = y
-        for r in (0..n).rev() {
-            let row = &self.rows[r];
-            let xr = y[r + HALF_BAND] * row[HALF_BAND];
-            y[r + HALF_BAND] = xr;
+        for (r, row) in self.rows[..n].iter().enumerate().rev() {
+            let win: &mut [f64; W] = (&mut y[r..r + W]).try_into().expect("9 entries");
+            let xr = win[HALF_BAND] * row[HALF_BAND];
+            win[HALF_BAND] = xr;
             for t in 0..HALF_BAND {
-                y[r + t] -= row[t] * xr;
+                win[t] -= row[t] * xr;
             }
         }
         b[..n].copy_from_slice(&y[HALF_BAND..HALF_BAND + n]);
@@ -232,5 +277,24 @@ mod tests {
         for v in x {
             assert!((v - 1.0).abs() < 1e-12);
         }
+    }
+
+    #[test]
+    fn refactoring_from_a_row_equals_refactoring_it_all() {
+        let n = 47;
+        let (a, _) = random_spd(n, 3);
+        let mut old = Band::default();
+        old.copy_from(&a);
+        old.factor_modified(1e-12, 1e-300, 1.0);
+        // a change confined to rows ≥ 21 (a diagonal block, as a contact pin adds)
+        let mut changed = Band::default();
+        changed.copy_from(&a);
+        changed.add_block(7, 7, &[[5.0, 1.0, 0.0], [1.0, 4.0, 0.5], [0.0, 0.5, 3.0]]);
+        let mut full = Band::default();
+        full.copy_from(&changed);
+        full.factor_modified(1e-12, 1e-300, 1.0);
+        old.copy_rows_from(&changed, 21);
+        old.factor_modified_from(21, 1e-12, 1e-300, 1.0);
+        assert_eq!(old.rows, full.rows);
     }
 }

@@ -42,6 +42,15 @@ const WALL_CURVATURE_PROBE_MM: f64 = 0.05;
 /// Free nodes closer than this to the wall enter the predictive contact set, mm.
 const NEAR_WALL_MM: f64 = 0.1;
 
+/// A trial node whose gap is certainly below minus this is not queried, mm: its gap is
+/// kept as an upper bound (see [`GAP_BOUND_SLOPE`]). Twice [`NEAR_WALL_MM`], so a bounded
+/// node is never a predictive-contact candidate.
+const FAR_FROM_WALL_MM: f64 = 2.0 * NEAR_WALL_MM;
+
+/// Lipschitz constant assumed for the lumen's signed distance when bounding a moved node's
+/// gap (1 for an exact distance; the margin covers tapering tubes and blends).
+const GAP_BOUND_SLOPE: f64 = 1.5;
+
 /// Damping factor after an accepted step (divide) and a rejected one (multiply): gentle
 /// decreases keep the damping near the level the contacts need, so few steps are rejected.
 const DAMPING_DOWN: f64 = 2.0;
@@ -73,9 +82,7 @@ pub(crate) struct Assembly {
 #[derive(Clone, Debug, Default)]
 pub(crate) struct Solver {
     h: Band,
-    h0: Band,
     factor: Band,
-    grad0: Vec<f64>,
     grad: Vec<f64>,
     rhs: Vec<f64>,
     /// Contact state per node (index 0, the fixed base, is never in contact).
@@ -500,9 +507,6 @@ impl Solver {
         let gaps0 = std::mem::take(&mut self.trial_gap);
         let m0 = self.merit(rod, &rod.x, &gaps0, p);
         self.trial_gap = gaps0;
-        self.grad0.clear();
-        self.grad0.extend_from_slice(&self.grad);
-        self.h0.copy_from(&self.h);
         // the pins of the previous iteration are the first guess of this one's (refreshed
         // to the current wall; dropped where the node is now in contact or far from it)
         if !self.pins_valid || self.predicted.len() != n + 1 {
@@ -529,23 +533,13 @@ impl Solver {
             self.released.resize(n + 1, false);
             let mut passes = 0;
             let (mut max_d, mut alpha);
+            // first matrix row that differs from the last solve's (a new pass changes only
+            // the pinned nodes' diagonal blocks, so the factor above them is kept)
+            let mut from_row = 0;
             loop {
-                self.h.copy_from(&self.h0);
-                self.grad.copy_from_slice(&self.grad0);
-                for k in 1..=n {
-                    if self.predicted[k] {
-                        let nrm = self.pin_normal[k];
-                        let nn = outer(nrm, nrm);
-                        self.h.add_block(k - 1, k - 1, &madd(&nn, &nn, kw, 0.0));
-                        add3(&mut self.grad, k - 1, nrm * (kw * self.pin_gap[k]));
-                    }
-                }
-                if self.damping > 0.0 {
-                    for r in 0..3 * n {
-                        self.h.add_lower(r, r, self.damping);
-                    }
-                }
-                max_d = self.solve_linear(n)?;
+                // H + pins + damping is built straight into the factor (rows from
+                // `from_row` on; `h` and `grad` stay the assembly's)
+                max_d = self.solve_linear(n, from_row, kw)?;
                 alpha = if max_d > s.max_step_mm {
                     s.max_step_mm / max_d
                 } else {
@@ -556,6 +550,7 @@ impl Solver {
                 }
                 // the linearised wall of the free nodes near it (current normal and gap)
                 let mut changed = false;
+                let mut first_changed = n + 1;
                 for k in 1..=n {
                     let c = &self.contacts[k];
                     if c.active || c.gap_mm < -NEAR_WALL_MM {
@@ -567,17 +562,20 @@ impl Solver {
                             self.predicted[k] = false;
                             self.released[k] = true;
                             changed = true;
+                            first_changed = first_changed.min(k);
                         }
                     } else if !self.released[k] && lin > 0.0 {
                         self.predicted[k] = true;
                         self.pin_normal[k] = c.normal;
                         self.pin_gap[k] = c.gap_mm;
                         changed = true;
+                        first_changed = first_changed.min(k);
                     }
                 }
                 if !changed {
                     break;
                 }
+                from_row = 3 * (first_changed - 1);
                 passes += 1;
                 self.pass_count += 1;
             }
@@ -585,9 +583,20 @@ impl Solver {
             self.trial_gap.resize(n + 1, 0.0);
             self.trial_normal.resize(n + 1, DVec3::ZERO);
             for k in 1..=n {
-                let w = lumen.wall(self.trial[k]);
-                self.trial_gap[k] = gap_mm(&w, rod.radius[k]);
-                self.trial_normal[k] = w.normal;
+                // a node far inside the lumen that moved little is still far inside: its
+                // gap grows at most by GAP_BOUND_SLOPE·|move|, which is all the merit (no
+                // wall energy below zero gap) and the contact logic (no candidate below
+                // −NEAR_WALL_MM) need; the lumen is queried again once the bound nears it
+                let c = &self.contacts[k];
+                let bound = c.gap_mm + GAP_BOUND_SLOPE * (self.trial[k] - rod.x[k]).length();
+                if bound < -FAR_FROM_WALL_MM {
+                    self.trial_gap[k] = bound;
+                    self.trial_normal[k] = c.normal;
+                } else {
+                    let w = lumen.wall(self.trial[k]);
+                    self.trial_gap[k] = gap_mm(&w, rod.radius[k]);
+                    self.trial_normal[k] = w.normal;
+                }
             }
             // Second-order correction: a node in contact that slides along a curved wall
             // leaves the wall's tangent plane (by δ²/2R); the Newton model assumed the plane.
@@ -630,20 +639,54 @@ impl Solver {
             self.damping = (self.damping * DAMPING_UP).max(MIN_REJECT_DAMPING_N_PER_MM);
         }
         // no damping found a lower energy: keep the positions
-        self.grad.copy_from_slice(&self.grad0);
         Ok(None)
     }
 
-    /// Solve H·dx = −∇E; dx is left in `rhs`. Returns the largest node displacement, mm.
-    fn solve_linear(&mut self, n: usize) -> Result<f64, SimError> {
+    /// Solve (H + pins + damping)·dx = −(∇E + pin forces); dx is left in `rhs`. Returns the
+    /// largest node displacement, mm. With `from_row` > 0 the factor's rows before it are
+    /// those of the previous solve (whose matrix agreed with this one there).
+    fn solve_linear(&mut self, n: usize, from_row: usize, kw: f64) -> Result<f64, SimError> {
         let nd = 3 * n;
         self.rhs.clear();
         self.rhs.extend(self.grad[..nd].iter().map(|g| -g));
-        // the matrix is kept: the predictive pass adds to it and solves again
+        for k in 1..=n {
+            if self.predicted[k] {
+                let f = self.pin_normal[k] * (kw * self.pin_gap[k]);
+                let b = 3 * (k - 1);
+                self.rhs[b] -= f.x;
+                self.rhs[b + 1] -= f.y;
+                self.rhs[b + 2] -= f.z;
+            }
+        }
         self.factorizations += 1;
         let mut a = std::mem::take(&mut self.factor);
-        a.copy_from(&self.h);
-        a.factor_modified(1e-12, 1e-300, 1.0);
+        let from_row = if a.order() == self.h.order() {
+            from_row
+        } else {
+            0
+        };
+        if from_row == 0 {
+            a.copy_from(&self.h);
+        } else {
+            a.copy_rows_from(&self.h, from_row);
+        }
+        for k in 1..=n {
+            if self.predicted[k] && 3 * (k - 1) >= from_row {
+                let nrm = self.pin_normal[k];
+                let nn = outer(nrm, nrm);
+                a.add_block(k - 1, k - 1, &madd(&nn, &nn, kw, 0.0));
+            }
+        }
+        if self.damping > 0.0 {
+            for r in from_row..nd {
+                a.add_lower(r, r, self.damping);
+            }
+        }
+        if from_row == 0 {
+            a.factor_modified(1e-12, 1e-300, 1.0);
+        } else {
+            a.factor_modified_from(from_row, 1e-12, 1e-300, 1.0);
+        }
         a.solve_factored(&mut self.rhs);
         self.factor = a;
         let mut max_d: f64 = 0.0;

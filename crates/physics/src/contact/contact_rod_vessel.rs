@@ -24,7 +24,8 @@ use glam::DVec3;
 pub(crate) struct NodeContact {
     /// In contact (gap > 0).
     pub active: bool,
-    /// g = signed distance + contact radius, mm (> 0: the rod surface is in the wall).
+    /// g = signed distance + contact radius, mm (> 0: the rod surface is in the wall). Below
+    /// −0.2 mm it may be an upper bound carried over Newton steps instead of a fresh query.
     pub gap_mm: f64,
     /// Outward wall normal at the node.
     pub normal: DVec3,
