@@ -10,6 +10,8 @@
 //! (lines starting with `#` are comments). `--pilot TARGET` instead steers toward target
 //! number TARGET of the insertion side (a greedy centreline follower, see [`Pilot`]) and
 //! saves the actions it took as `actions.csv`, so that the run can be replayed.
+//! `crates/cli/data/vasc01_right_mca_push_rotate.csv` is such a recording: push and rotate
+//! into the right distal M1 of vasc01 (`tests/simulate_replay.rs` replays it).
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
