@@ -6,10 +6,12 @@
 //! - [`Learner`]: networks, optimisers and one SAC update on replayed sequences.
 //! - [`Replay`]: whole episodes, sampled as sequences with burn-in.
 //! - [`PolicySnapshot`]: the policy as plain arrays for acting and evaluation.
+//! - [`PolicyController`]: a policy as an `env::Controller` (evaluation with the env's metrics).
 #![warn(missing_docs)]
 
 mod checkpoint;
 mod config;
+mod controller;
 mod error;
 mod lstm_cpu;
 mod nav;
@@ -23,6 +25,7 @@ mod train;
 
 pub use checkpoint::{Bundle, RngState};
 pub use config::{Compute, SacConfig};
+pub use controller::PolicyController;
 pub use error::AgentError;
 pub use lstm_cpu::{exp_approx, sigmoid_approx, tanh_approx, LstmGrads, LstmTape, LstmWeights};
 pub use nav::NavEnv;

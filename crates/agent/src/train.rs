@@ -416,7 +416,7 @@ pub struct Progress {
 }
 
 /// Header of `metrics.csv` (one row per evaluation; empty cells where a metric does not apply).
-pub const METRICS_HEADER: &str = "explore_steps,updates,wall_s,episodes,success_rate,\
+pub const METRICS_HEADER: &str = "exploration_steps,updates,wall_s,episodes,success_rate,\
 procedure_time_s_mean,procedure_time_s_sd,path_ratio_mean,path_ratio_sd,\
 mean_tip_force_n_mean,mean_tip_force_n_sd,max_tip_force_n_mean,max_tip_force_n_sd,return_mean,return_sd";
 
@@ -435,7 +435,7 @@ fn metrics_row(steps: u64, updates: u64, wall_s: f64, e: &EvalSummary) -> String
 }
 
 /// Header of `progress.csv` (one row per phase after learning starts; `/`-namespaced names).
-pub const PROGRESS_HEADER: &str = "explore_steps,updates,wall_s,loss/q1,loss/q2,loss/policy,alpha,\
+pub const PROGRESS_HEADER: &str = "exploration_steps,updates,wall_s,loss/q1,loss/q2,loss/policy,alpha,\
 policy/entropy,q/mean,episode/return,episode/success,episode/length";
 
 fn append_line(path: &Path, header: &str, line: &str) -> Result<(), AgentError> {
@@ -845,7 +845,7 @@ pub fn save_policy(
         .layers
         .last()
         .map_or(0, |l| l.weight.dims()[1] / 2);
-    let info = serde_json::json!({ "explore_steps": steps, "eval": eval, "obs_dim": od, "action_dim": ad, "lstm_units": four_h / 4 });
+    let info = serde_json::json!({ "exploration_steps": steps, "eval": eval, "obs_dim": od, "action_dim": ad, "lstm_units": four_h / 4 });
     b.put(
         "info.json",
         serde_json::to_vec_pretty(&info).unwrap_or_default(),
@@ -911,7 +911,7 @@ impl<E: Environment> Trainer<E> {
             serde_json::to_vec_pretty(&state).unwrap_or_default(),
         );
         let info = serde_json::json!({
-            "explore_steps": self.counters.steps, "obs_dim": l.sizes.obs_dim,
+            "exploration_steps": self.counters.steps, "obs_dim": l.sizes.obs_dim,
             "action_dim": l.sizes.action_dim, "lstm_units": l.sizes.lstm_units });
         b.put(
             "info.json",

@@ -6,16 +6,16 @@ use std::path::Path;
 use anatomy::render::{Anchor, Canvas, Rect, Rgb, TextStyle};
 use anyhow::{Context, Result};
 
-/// Reads `(explore_steps, success_rate)` rows from a run's `metrics.csv`.
+/// Reads `(exploration_steps, success_rate)` rows from a run's `metrics.csv`.
 pub fn read_success(metrics_csv: &Path) -> Result<Vec<(f64, f64)>> {
     let text = std::fs::read_to_string(metrics_csv)
         .with_context(|| format!("reading {}", metrics_csv.display()))?;
     let mut lines = text.lines();
     let header: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
     let col = |name: &str| header.iter().position(|h| *h == name);
-    let (Some(s), Some(r)) = (col("explore_steps"), col("success_rate")) else {
+    let (Some(s), Some(r)) = (col("exploration_steps"), col("success_rate")) else {
         anyhow::bail!(
-            "{}: no explore_steps/success_rate columns",
+            "{}: no exploration_steps/success_rate columns",
             metrics_csv.display()
         );
     };
