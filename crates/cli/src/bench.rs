@@ -24,6 +24,8 @@ use crate::simulate::{sim_for, Pilot, SideArg};
 pub enum BenchCmd {
     /// Device simulator speed: control steps per second on one core.
     Sim(SimArgs),
+    /// Environment steps per second (physics + task), 1 and 2 threads.
+    Env(crate::bench_env::EnvArgs),
 }
 
 /// Arguments of `bench sim`.
@@ -56,6 +58,7 @@ pub struct SimArgs {
 pub fn run(cmd: BenchCmd) -> anyhow::Result<ExitCode> {
     match cmd {
         BenchCmd::Sim(args) => bench_sim(args),
+        BenchCmd::Env(args) => crate::bench_env::run(args),
     }
 }
 

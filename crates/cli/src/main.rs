@@ -6,7 +6,10 @@ use clap::{Parser, Subcommand};
 
 mod anatomy;
 mod bench;
+mod bench_env;
 mod common;
+mod demo;
+mod eval;
 mod simulate;
 
 /// endonav: train and evaluate agents that steer a micro-catheter and micro-guidewire
@@ -29,6 +32,11 @@ enum Command {
     /// Benchmarks (device simulator speed).
     #[command(subcommand)]
     Bench(bench::BenchCmd),
+    /// Evaluate a controller (expert, random, push) on the navigation task: the paper's metrics.
+    Eval(eval::Args),
+    /// Demonstrations: record with a controller, summarise a set.
+    #[command(subcommand)]
+    Demo(demo::DemoCmd),
 }
 
 fn run(cli: Cli) -> anyhow::Result<ExitCode> {
@@ -36,6 +44,8 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Anatomy(cmd) => anatomy::run(cmd),
         Command::Simulate(args) => simulate::run(args),
         Command::Bench(cmd) => bench::run(cmd),
+        Command::Eval(args) => eval::run(args),
+        Command::Demo(cmd) => demo::run(cmd),
     }
 }
 

@@ -60,9 +60,11 @@ mod demo;
 mod env;
 mod episode;
 mod error;
+mod expert;
 mod metrics;
 mod observation;
 mod params;
+mod physics_sim;
 mod picture;
 mod projection;
 pub mod reward;
@@ -88,6 +90,7 @@ pub use episode::{
     TruncationReason,
 };
 pub use error::{EnvError, Result};
+pub use expert::{Expert, ExpertParams};
 pub use metrics::{
     mean_sd, summarise, EpisodeMetrics, EpisodeRecorder, MetricsSummary, StepRecord,
 };
@@ -98,6 +101,7 @@ pub use observation::{
 };
 pub use params::{AugmentParams, EnvParams, TargetSubset, TipForceSample};
 pub use picture::{episode_case, episode_picture};
+pub use physics_sim::PhysicsSim;
 pub use projection::ProjectionParams;
 pub use reward::{reward, RewardInputs, RewardKind, RewardModel, RewardTerms};
 pub use rollout::{run_episode, EpisodeLog};

@@ -1,0 +1,82 @@
+//! `endonav bench env`: environment steps per second with the physics simulator.
+
+use std::process::ExitCode;
+use std::sync::Arc;
+use std::time::Instant;
+
+use anyhow::{bail, Context, Result};
+use env::{CaseSet, EnvParams, VecEnv};
+use rand::{RngExt, SeedableRng};
+
+use crate::eval::make_env;
+
+/// Arguments of `endonav bench env`.
+#[derive(clap::Args, Debug)]
+pub struct EnvArgs {
+    /// Environments stepped together.
+    #[arg(long, default_value_t = 8)]
+    pub envs: usize,
+    /// Vectorised steps per measurement (each steps every environment once).
+    #[arg(long, default_value_t = 100)]
+    pub steps: usize,
+    /// Thread counts to measure, comma-separated.
+    #[arg(long, value_delimiter = ',', default_value = "1,2")]
+    pub threads: Vec<usize>,
+    /// Cases, comma-separated. Default: vasc01…vasc10.
+    #[arg(long, value_delimiter = ',')]
+    pub cases: Vec<String>,
+    /// Seed for resets and the random actions.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+}
+
+/// Run `endonav bench env`: uniform random actions (SAC's heat-up policy), episodes reset
+/// automatically, steps/s counted over all environments.
+pub fn run(a: EnvArgs) -> Result<ExitCode> {
+    if a.envs == 0 || a.steps == 0 {
+        bail!("--envs and --steps must be ≥ 1");
+    }
+    let mut params = EnvParams::default();
+    if !a.cases.is_empty() {
+        params.cases = a.cases.clone();
+    }
+    let cases = Arc::new(CaseSet::load(&params.cases).context("loading cases")?);
+    println!(
+        "env steps/s: {} environments, {} vectorised steps, random actions, cases {}",
+        a.envs,
+        a.steps,
+        params.cases.join(",")
+    );
+    for &t in &a.threads {
+        let envs = (0..a.envs)
+            .map(|_| make_env(&params, &cases))
+            .collect::<Result<Vec<_>>>()?;
+        let mut v = VecEnv::new(envs, t)?;
+        v.reset(a.seed)?;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(a.seed);
+        let mut sim_errors = 0;
+        let mut episodes = 0;
+        let start = Instant::now();
+        for _ in 0..a.steps {
+            let actions: Vec<[f64; 4]> = (0..a.envs)
+                .map(|_| std::array::from_fn(|_| rng.random_range(-1.0..=1.0)))
+                .collect();
+            for s in v.step(&actions)? {
+                if let Some((m, _)) = &s.ended {
+                    episodes += 1;
+                    if m.truncation == Some(env::TruncationReason::SimError) {
+                        sim_errors += 1;
+                    }
+                }
+            }
+        }
+        let secs = start.elapsed().as_secs_f64();
+        let n = (a.envs * a.steps) as f64;
+        println!(
+            "  threads {t}: {:.0} steps/s ({:.3} ms/step; {episodes} episodes ended, {sim_errors} by simulator errors)",
+            n / secs,
+            1e3 * secs / n
+        );
+    }
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,410 @@
+//! The scripted expert: a careful operator with privileged knowledge.
+//!
+//! Why: it proves the task is solvable in our physics and anatomy, and it records the
+//! demonstrations the IRL stage learns from (the paper used a human at a keyboard). It
+//! knows what an operator reads off a roadmap, and more: the centerline route to the
+//! target and the guidewire's 3D shape. It works the way operators describe the
+//! micro-catheter/micro-wire technique:
+//!
+//! 1. **Advance as a pair.** In open stretches the catheter and the wire advance together,
+//!    the wire's curved tip just inside the catheter, so the stiffer, straight pair follows
+//!    the vessel and does not catch on small ostia.
+//! 2. **Lead with the wire when the pair is stuck.** When the pair stops making progress
+//!    or its tip slips into a branch off the route, the expert pulls both back a few
+//!    millimetres and advances the wire alone, its curved tip aimed along the route
+//!    (into the route's turn, or back toward the centerline where side branches open);
+//!    the catheter waits, then follows once the wire is well past the obstacle.
+//! 3. **Retry with a new orientation.** When the wire itself stalls or enters a wrong
+//!    branch, it is pulled back and turned by a further step before the next try, so
+//!    successive tries sweep the tip's orientation.
+
+use glam::DVec3;
+
+use crate::action::{
+    Action, CATHETER_ROTATION, CATHETER_TRANSLATION, GUIDEWIRE_ROTATION, GUIDEWIRE_TRANSLATION,
+};
+use crate::controller::{Controller, ControllerInput};
+
+/// Settings of the scripted expert.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ExpertParams {
+    /// Wire tip ahead of the catheter tip while the pair advances together, mm (≤ 0: the
+    /// wire tip inside the catheter). Default: 0.
+    pub pair_gap_mm: f64,
+    /// While steering, the wire tip is kept at least this far out of the catheter (its
+    /// curved tip free), mm. Default: 4.
+    pub tip_out_mm: f64,
+    /// While steering, the catheter follows this far behind the wire tip, mm. Default: 8.
+    pub lead_mm: f64,
+    /// The wire leads until its tip is this far (along the route) past where the pair got
+    /// stuck, mm. Default: 10.
+    pub lead_past_mm: f64,
+    /// The route's direction is read this far ahead of the tip, mm. Default: 6.
+    pub lookahead_mm: f64,
+    /// While steering, the bend is aimed where the route turns by more than this over the
+    /// look-ahead (|Δ unit tangent|, ≈ the turn angle in rad); elsewhere it is aimed at the
+    /// centerline 4 mm ahead when the tip is off it. Default: 0.2.
+    pub turn_threshold: f64,
+    /// Wire push speed while steering with its aim within `aim_tolerance_rad`, normalised.
+    /// Default: 0.6.
+    pub steer_push: f64,
+    /// Wire push speed while steering with a worse aim, normalised. Default: 0.3.
+    pub slow_push: f64,
+    /// Aim error that counts as aimed, rad. Default: 0.6.
+    pub aim_tolerance_rad: f64,
+    /// Pushing steps of the pair without path progress that count as stuck. Default: 30
+    /// (the pair usually gets through slack and friction by pushing on).
+    pub pair_stall_steps: usize,
+    /// Pushing steps of the pair without path progress that count as stuck when its tip
+    /// sits in a side branch's ostium. Default: 5.
+    pub ostium_stall_steps: usize,
+    /// Pushing steps of the leading wire without path progress that count as stuck.
+    /// Default: 4.
+    pub stall_steps: usize,
+    /// Least path progress over `stall_steps` that counts as progress, mm. Default: 1.
+    pub stall_progress_mm: f64,
+    /// How far to pull back when stuck, mm. Default: 6.
+    pub backoff_mm: f64,
+    /// Wire retries from one catheter position before the pair backs off further.
+    /// Default: 5.
+    pub wire_tries: usize,
+    /// Extra wire rotation before each retry of the wire, rad. Default: 1.2 (≈ 70°).
+    pub retry_turn_rad: f64,
+    /// While steering, the wire tip counts as in a branch off the route beyond this
+    /// margin, mm. Default: 2 (smaller margins flag the tip at every ostium it brushes).
+    pub wrong_branch_margin_mm: f64,
+    /// The pair counts as in a branch off the route beyond this margin, mm (larger: at an
+    /// ostium the nearest centerline is often the side branch's while the tip is still in
+    /// the main lumen). Default: 2.5.
+    pub pair_wrong_margin_mm: f64,
+    /// Tip force above which the wire stops pushing, N. Default: infinite (off).
+    pub force_limit_n: f64,
+}
+
+impl Default for ExpertParams {
+    fn default() -> Self {
+        ExpertParams {
+            pair_gap_mm: 0.0,
+            tip_out_mm: 4.0,
+            lead_mm: std::env::var("EX_LEAD").ok().and_then(|v| v.parse().ok()).unwrap_or(8.0),
+            lead_past_mm: 10.0,
+            lookahead_mm: 6.0,
+            turn_threshold: 0.2,
+            steer_push: 0.6,
+            slow_push: 0.3,
+            aim_tolerance_rad: 0.6,
+            pair_stall_steps: std::env::var("EX_PSS").ok().and_then(|v| v.parse().ok()).unwrap_or(30),
+            ostium_stall_steps: std::env::var("EX_OSS").ok().and_then(|v| v.parse().ok()).unwrap_or(5),
+            stall_steps: std::env::var("EX_SS").ok().and_then(|v| v.parse().ok()).unwrap_or(4),
+            stall_progress_mm: 1.0,
+            backoff_mm: 6.0,
+            retry_turn_rad: 1.2,
+            wire_tries: 5,
+            wrong_branch_margin_mm: std::env::var("EX_WM").ok().and_then(|v| v.parse().ok()).unwrap_or(2.0),
+            pair_wrong_margin_mm: std::env::var("EX_PWM").ok().and_then(|v| v.parse().ok()).unwrap_or(2.5),
+            force_limit_n: f64::INFINITY,
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Mode {
+    /// Both devices advance together.
+    Pair,
+    /// Both devices pull back until the catheter tip is on the route at least `backoff_mm`
+    /// before `stuck_s` (by position: pulling first takes up slack), at most to
+    /// `min_cath_mm` inserted; then the wire is pushed out of the catheter and steers.
+    PairBackOff { stuck_s: f64, min_cath_mm: f64 },
+    /// The wire pushes its curved tip out of the catheter, then steers.
+    TipOut { until_s: f64 },
+    /// The wire leads, aimed, until its tip passes route arc `until_s`.
+    Steer { until_s: f64 },
+    /// The wire alone pulls back to this inserted length, then turns, then steers again.
+    WireBackOff { wire_mm: f64, until_s: f64 },
+    /// The wire turns by `left_rad` more, then steers again.
+    Turn { left_rad: f64, until_s: f64 },
+}
+
+/// The scripted expert controller.
+#[derive(Clone, Debug)]
+pub struct Expert {
+    params: ExpertParams,
+    mode: Mode,
+    history_mm: Vec<f64>,
+    last_push: f64,
+    wire_tries: usize,
+}
+
+impl Expert {
+    /// An expert with the given settings.
+    pub fn new(params: ExpertParams) -> Self {
+        Expert {
+            params,
+            mode: Mode::Pair,
+            history_mm: Vec::new(),
+            last_push: 0.0,
+            wire_tries: 0,
+        }
+    }
+}
+
+impl Default for Expert {
+    fn default() -> Self {
+        Expert::new(ExpertParams::default())
+    }
+}
+
+/// Arc length of the point of `route` nearest `p`, and the route's total length, mm.
+fn project_on_route(route: &[DVec3], p: DVec3) -> (f64, f64) {
+    let mut best = (f64::INFINITY, 0.0);
+    let mut acc = 0.0;
+    for w in route.windows(2) {
+        let ab = w[1] - w[0];
+        let len = ab.length();
+        if len <= 0.0 {
+            continue;
+        }
+        let t = ((p - w[0]).dot(ab) / (len * len)).clamp(0.0, 1.0);
+        let d = p.distance_squared(w[0] + t * ab);
+        if d < best.0 {
+            best = (d, acc + t * len);
+        }
+        acc += len;
+    }
+    (best.1, acc)
+}
+
+/// The point at arc length `s` along a polyline (clamped to it).
+fn point_at(poly: &[DVec3], s: f64) -> DVec3 {
+    let mut acc = 0.0;
+    for w in poly.windows(2) {
+        let len = w[0].distance(w[1]);
+        if len > 0.0 && acc + len >= s {
+            return w[0].lerp(w[1], ((s - acc) / len).clamp(0.0, 1.0));
+        }
+        acc += len;
+    }
+    *poly.last().unwrap_or(&DVec3::ZERO)
+}
+
+/// The part of `v` perpendicular to the unit vector `axis`.
+fn lateral(v: DVec3, axis: DVec3) -> DVec3 {
+    v - v.dot(axis) * axis
+}
+
+/// Signed angle that turns `from` onto `to` about `axis` (perpendicular parts), rad.
+fn signed_angle(from: DVec3, to: DVec3, axis: DVec3) -> Option<f64> {
+    let a = lateral(from, axis).try_normalize()?;
+    let b = lateral(to, axis).try_normalize()?;
+    Some(a.cross(b).dot(axis).atan2(a.dot(b)))
+}
+
+impl Controller for Expert {
+    fn name(&self) -> &str {
+        "expert"
+    }
+
+    fn reset(&mut self, _seed: u64) {
+        self.mode = Mode::Pair;
+        self.history_mm.clear();
+        self.last_push = 0.0;
+        self.wire_tries = 0;
+    }
+
+    fn act(&mut self, input: &ControllerInput<'_>) -> Action {
+        let p = self.params;
+        let snap = input.snapshot;
+        let wire = &snap.guidewire;
+        let tip = wire.tip_mm();
+        let dt = input.params.dt_s();
+        let step_mm = input.params.max_translation_mm_s * dt;
+        let rot_step_rad = input.params.max_rotation_rad_s() * dt;
+        let route = input.course.route_mm();
+        let cl = input.centerlines;
+        let loc = cl.nearest(tip);
+        let path_mm = input.course.path_length_mm(&loc);
+        let wrong_by = |m: f64| input.course.in_wrong_branch(cl, &loc, m);
+        // Progress is judged only over steps that pushed the wire.
+        if self.last_push > 0.1 {
+            self.history_mm.push(path_mm);
+        }
+        let n = self.history_mm.len();
+        let stalled_for = |k: usize| {
+            n > k && self.history_mm[n - 1 - k] - path_mm < p.stall_progress_mm
+        };
+        let stalled = stalled_for(p.stall_steps);
+        let (s_tip, s_end) = project_on_route(route, tip);
+        let wire_in = wire.inserted_mm;
+        let cath_in = snap.catheter.inserted_mm;
+        // Speed (normalised) that moves a device from `now` to `want` in one step.
+        let toward = |want: f64, now: f64| ((want - now) / step_mm).clamp(-1.0, 1.0);
+        // Do not push the wire beyond the route's end.
+        let room = ((s_end - s_tip).max(0.0) / step_mm + 0.2).min(1.0);
+
+        let mut a = [0.0; 4];
+        match self.mode {
+            Mode::Pair => {
+                // Stuck in a side branch's ostium: the tip's nearest centerline is off the
+                // route (however slightly) and the pair has stopped.
+                let jammed = wrong_by(0.0) && stalled_for(p.ostium_stall_steps);
+                if wrong_by(p.pair_wrong_margin_mm) || jammed || stalled_for(p.pair_stall_steps) {
+                    self.mode = Mode::PairBackOff {
+                        stuck_s: s_tip,
+                        min_cath_mm: (cath_in - 4.0 * p.backoff_mm).max(0.0),
+                    };
+                    self.history_mm.clear();
+                    a[CATHETER_TRANSLATION] = -1.0;
+                    a[GUIDEWIRE_TRANSLATION] = -1.0;
+                } else {
+                    a[GUIDEWIRE_TRANSLATION] = room;
+                    a[CATHETER_TRANSLATION] = toward(wire_in + a[GUIDEWIRE_TRANSLATION] * step_mm - p.pair_gap_mm, cath_in);
+                }
+            }
+            Mode::PairBackOff {
+                stuck_s,
+                min_cath_mm,
+            } => {
+                let cath_tip = snap.catheter.tip_mm();
+                let (s_cath, _) = project_on_route(route, cath_tip);
+                let cath_off = input
+                    .course
+                    .in_wrong_branch(cl, &cl.nearest(cath_tip), 0.0);
+                if (cath_off || s_cath > stuck_s - p.backoff_mm) && cath_in > min_cath_mm {
+                    a[CATHETER_TRANSLATION] = -1.0;
+                    // The wire comes back with the catheter, its tip just inside.
+                    a[GUIDEWIRE_TRANSLATION] = toward(cath_in - step_mm, wire_in).min(0.0);
+                } else {
+                    self.mode = Mode::TipOut {
+                        until_s: stuck_s + p.lead_past_mm,
+                    };
+                    self.history_mm.clear();
+                }
+            }
+            Mode::TipOut { until_s } => {
+                if wire_in < cath_in + p.tip_out_mm - 0.05 {
+                    a[GUIDEWIRE_TRANSLATION] = toward(cath_in + p.tip_out_mm, wire_in);
+                } else {
+                    self.mode = Mode::Steer { until_s };
+                    self.history_mm.clear();
+                }
+            }
+            Mode::Steer { until_s } => {
+                let wrong = wrong_by(p.wrong_branch_margin_mm);
+                if s_tip > until_s && !wrong {
+                    // Past the obstacle: the catheter catches up, then the pair goes on.
+                    if cath_in >= wire_in - p.pair_gap_mm - 0.5 {
+                        self.mode = Mode::Pair;
+                        self.wire_tries = 0;
+                        self.history_mm.clear();
+                    }
+                    a[CATHETER_TRANSLATION] = toward(wire_in - p.pair_gap_mm, cath_in);
+                } else if (wrong || stalled) && self.wire_tries >= p.wire_tries {
+                    // The wire keeps failing from here: back the pair off further.
+                    self.wire_tries = 0;
+                    self.mode = Mode::PairBackOff {
+                        stuck_s: until_s - p.lead_past_mm,
+                        min_cath_mm: (cath_in - 2.0 * p.backoff_mm).max(0.0),
+                    };
+                    self.history_mm.clear();
+                } else if wrong || stalled {
+                    // Pull the wire back; out of a wrong branch it may go into the catheter,
+                    // otherwise its curved tip stays out.
+                    self.wire_tries += 1;
+                    let floor = if wrong {
+                        cath_in - 1.0
+                    } else {
+                        (cath_in + p.tip_out_mm).min(wire_in)
+                    };
+                    let wire_mm = (wire_in - p.backoff_mm).max(floor).max(0.0);
+                    self.mode = Mode::WireBackOff { wire_mm, until_s };
+                    self.history_mm.clear();
+                    a[GUIDEWIRE_TRANSLATION] = toward(wire_mm, wire_in).min(0.0);
+                } else {
+                    // Aim the bend: into the route's turn ahead, else at the centerline.
+                    let shape = if snap.guidewire_shape_mm.len() >= 2 {
+                        snap.guidewire_shape_mm.as_slice()
+                    } else {
+                        &wire.tracking_mm[..]
+                    };
+                    let tip_dir = (shape[0] - point_at(shape, 0.5)).try_normalize();
+                    let shaft_dir = (point_at(shape, 4.0) - point_at(shape, 6.0)).try_normalize();
+                    let tangent = |s: f64| {
+                        (point_at(route, s + 1.0) - point_at(route, s - 1.0)).try_normalize()
+                    };
+                    let turn = match (tangent(s_tip + p.lookahead_mm), tangent(s_tip)) {
+                        (Some(x), Some(y)) => x - y,
+                        _ => DVec3::ZERO,
+                    };
+                    let aim_error = match (tip_dir, shaft_dir) {
+                        (Some(t), Some(sd)) => {
+                            let lt = lateral(turn, sd);
+                            let centre = lateral(point_at(route, s_tip + 4.0) - tip, sd);
+                            let want = if lt.length() > p.turn_threshold {
+                                Some(lt)
+                            } else if centre.length() > 0.3 {
+                                Some(centre)
+                            } else {
+                                None
+                            };
+                            // Each retry from here aims a further step around the shaft.
+                            let offset = self.wire_tries as f64 * p.retry_turn_rad;
+                            want.and_then(|w| signed_angle(t, w, sd)).map(|e| {
+                                let x = e + offset;
+                                x - std::f64::consts::TAU * (x / std::f64::consts::TAU).round()
+                            })
+                        }
+                        _ => None,
+                    };
+                    let push = match aim_error {
+                        Some(err) => {
+                            a[GUIDEWIRE_ROTATION] = (err / rot_step_rad).clamp(-1.0, 1.0);
+                            if err.abs() <= p.aim_tolerance_rad {
+                                p.steer_push
+                            } else {
+                                p.slow_push
+                            }
+                        }
+                        None => p.steer_push,
+                    };
+                    let push = if snap.tip_force_n > p.force_limit_n {
+                        0.0
+                    } else {
+                        push
+                    };
+                    a[GUIDEWIRE_TRANSLATION] = push.min(room);
+                    // The catheter follows the leading wire at `lead_mm` (never pulling back),
+                    // supporting it without covering its curved tip.
+                    a[CATHETER_TRANSLATION] = toward(wire_in - p.lead_mm, cath_in).max(0.0);
+                }
+            }
+            Mode::WireBackOff { wire_mm, until_s } => {
+                if wire_in > wire_mm + 0.05 {
+                    a[GUIDEWIRE_TRANSLATION] = toward(wire_mm, wire_in).min(0.0);
+                } else if std::env::var("EX_TURN").is_ok() {
+                    self.mode = Mode::Turn {
+                        left_rad: p.retry_turn_rad,
+                        until_s,
+                    };
+                } else {
+                    self.mode = Mode::TipOut { until_s };
+                }
+            }
+            Mode::Turn { left_rad, until_s } => {
+                let r = left_rad.min(rot_step_rad);
+                a[GUIDEWIRE_ROTATION] = r / rot_step_rad;
+                self.mode = if left_rad - r > 1e-9 {
+                    Mode::Turn {
+                        left_rad: left_rad - r,
+                        until_s,
+                    }
+                } else {
+                    self.history_mm.clear();
+                    Mode::TipOut { until_s }
+                };
+            }
+        }
+        a[CATHETER_ROTATION] = 0.0;
+        self.last_push = a[GUIDEWIRE_TRANSLATION];
+        a
+    }
+}

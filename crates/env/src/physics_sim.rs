@@ -1,0 +1,112 @@
+//! `PhysicsSim`: the [`Simulator`] that runs the `physics` crate's elastic-rod mechanics.
+//!
+//! Why an adapter: the env speaks in its own plain data (tracking points, tip forces in N,
+//! inserted lengths); the physics crate speaks in rod nodes and step outputs. This file is
+//! the one place that converts between them, so neither side knows the other's internals.
+
+use anatomy::Lumen;
+use physics::{Action, DeviceAction, Insertion, Sim, SimParams, StepOutput};
+
+use crate::error::{EnvError, Result};
+use crate::params::EnvParams;
+use crate::sim::{
+    DeviceCommand, DeviceStart, DeviceState, SimFailure, SimSnapshot, Simulator,
+};
+
+/// The physics simulator behind the env's [`Simulator`] interface.
+#[derive(Clone, Debug)]
+pub struct PhysicsSim {
+    params: SimParams,
+    sim: Option<Sim>,
+    spacing_mm: f64,
+}
+
+impl PhysicsSim {
+    /// A physics simulator for the task `env`: the control period and speed limits are
+    /// taken from `env` (they must agree with the env's scaling), everything else from
+    /// `params`.
+    pub fn new(mut params: SimParams, env: &EnvParams) -> Result<Self> {
+        params.control_dt_s = env.dt_s();
+        params.max_translation_mm_s = env.max_translation_mm_s;
+        params.max_rotation_rad_s = env.max_rotation_rad_s();
+        params
+            .validate()
+            .map_err(|e| EnvError::param("physics", e.to_string()))?;
+        Ok(PhysicsSim {
+            params,
+            sim: None,
+            spacing_mm: env.tracking_spacing_mm,
+        })
+    }
+
+    /// The physics parameters in use.
+    pub fn params(&self) -> &SimParams {
+        &self.params
+    }
+
+    fn snapshot(sim: &Sim, spacing: f64, out: Option<&StepOutput>) -> SimSnapshot {
+        use physics::Device as D;
+        let dev = |d: D| DeviceState {
+            tracking_mm: [0.0, 1.0, 2.0].map(|k| sim.point_along_from_tip(d, k * spacing)),
+            inserted_mm: sim.inserted_length_mm(d),
+            rotation_rad: sim.rotation_rad(d),
+        };
+        let f = sim.tip_force_n().length();
+        let shape = match out {
+            Some(o) => o.guidewire_nodes_mm.iter().rev().copied().collect(),
+            None => vec![sim.tip_mm(D::Guidewire)],
+        };
+        SimSnapshot {
+            catheter: dev(D::Catheter),
+            guidewire: dev(D::Guidewire),
+            tip_force_n: f,
+            tip_force_max_n: out.map_or(f, |o| o.tip_force_max_n).max(f),
+            guidewire_shape_mm: shape,
+        }
+    }
+}
+
+impl Simulator for PhysicsSim {
+    fn reset(&mut self, _lumen: &dyn Lumen, start: &DeviceStart) -> Result<SimSnapshot, SimFailure> {
+        let mut sim = Sim::new(
+            self.params,
+            Insertion {
+                point_mm: start.insertion_point_mm,
+                direction: start.insertion_direction,
+            },
+        )
+        .map_err(|e| SimFailure::new(e.to_string()))?;
+        sim.reset(start.guidewire_rotation_rad, start.catheter_rotation_rad);
+        self.spacing_mm = start.tracking_spacing_mm;
+        let snap = Self::snapshot(&sim, self.spacing_mm, None);
+        self.sim = Some(sim);
+        Ok(snap)
+    }
+
+    fn step(&mut self, lumen: &dyn Lumen, command: &DeviceCommand) -> Result<SimSnapshot, SimFailure> {
+        let sim = self
+            .sim
+            .as_mut()
+            .ok_or_else(|| SimFailure::new("step before reset"))?;
+        if (command.duration_s - self.params.control_dt_s).abs() > 1e-12 {
+            return Err(SimFailure::new(format!(
+                "command lasts {} s but the physics steps {} s",
+                command.duration_s, self.params.control_dt_s
+            )));
+        }
+        let act = |v: crate::sim::DeviceVelocity| DeviceAction {
+            translation_mm_s: v.translation_mm_s,
+            rotation_rad_s: v.rotation_rad_s,
+        };
+        let out = sim
+            .step(
+                lumen,
+                &Action {
+                    catheter: act(command.catheter),
+                    guidewire: act(command.guidewire),
+                },
+            )
+            .map_err(|e| SimFailure::new(e.to_string()))?;
+        Ok(Self::snapshot(sim, self.spacing_mm, Some(&out)))
+    }
+}
