@@ -74,7 +74,10 @@ fn record(a: RecordArgs) -> Result<ExitCode> {
     }
     let mut params = env_params(a.config.as_ref(), &a.cases, None)?;
     if a.cases.is_empty() && a.config.is_none() {
-        params.cases = anatomy::BUILTIN_NAMES[..10].iter().map(|s| s.to_string()).collect();
+        params.cases = anatomy::BUILTIN_NAMES[..10]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
     }
     let cases = Arc::new(CaseSet::load(&params.cases).context("loading cases")?);
     make_controller(&a.controller)?;
@@ -124,7 +127,11 @@ fn record(a: RecordArgs) -> Result<ExitCode> {
         "wrote {kept} demonstrations to {} ({} unsuccessful after retries{})",
         a.out.display(),
         failed,
-        if a.keep_failures { ", kept" } else { ", dropped" }
+        if a.keep_failures {
+            ", kept"
+        } else {
+            ", dropped"
+        }
     );
     let d = read_demonstrations(&a.out)?;
     print_force_stats(&d);

@@ -8,8 +8,8 @@ use std::sync::Arc;
 use anyhow::{bail, Context, Result};
 use env::{
     derive_seed, run_episode, summarise, CaseSet, Controller, Env, EnvParams, EpisodeLog,
-    EpisodeMetrics, EpisodeSpec, Expert, MetricsSummary, PhysicsSim, PushOnly,
-    RandomController, TargetSubset,
+    EpisodeMetrics, EpisodeSpec, Expert, MetricsSummary, PhysicsSim, PushOnly, RandomController,
+    TargetSubset,
 };
 use rand::{RngExt, SeedableRng};
 use rayon::prelude::*;
@@ -70,7 +70,10 @@ pub fn env_params(
     if !cases.is_empty() {
         p.cases = cases.to_vec();
     } else if config.is_none() {
-        p.cases = anatomy::BUILTIN_NAMES.iter().map(|s| s.to_string()).collect();
+        p.cases = anatomy::BUILTIN_NAMES
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
     }
     if let Some(t) = targets {
         p.targets = match t {
@@ -117,7 +120,10 @@ pub fn episode_spec(
         .filter(|s| case.insertion(*s).is_some())
         .collect();
     if sides.is_empty() {
-        bail!("case '{}' has no insertion point on the configured sides", case.name);
+        bail!(
+            "case '{}' has no insertion point on the configured sides",
+            case.name
+        );
     }
     let targets = params.targets.indices()?;
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
@@ -138,9 +144,9 @@ pub fn episode_spec(
 /// The seed of episode `k` of the case named `case`: the same whichever other cases are
 /// evaluated alongside (FNV-1a of the name, then SplitMix).
 pub fn episode_seed(seed: u64, case: &str, k: usize) -> u64 {
-    let name = case
-        .bytes()
-        .fold(0xcbf2_9ce4_8422_2325u64, |h, b| (h ^ b as u64).wrapping_mul(0x0100_0000_01b3));
+    let name = case.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
+        (h ^ b as u64).wrapping_mul(0x0100_0000_01b3)
+    });
     derive_seed(derive_seed(seed, name), k as u64)
 }
 
@@ -180,7 +186,11 @@ pub struct Report {
     pub per_case: BTreeMap<String, MetricsSummary>,
 }
 
-fn report(name: &str, cases: &CaseSet, runs: &[(usize, EpisodeMetrics, Option<EpisodeLog>)]) -> Report {
+fn report(
+    name: &str,
+    cases: &CaseSet,
+    runs: &[(usize, EpisodeMetrics, Option<EpisodeLog>)],
+) -> Report {
     let all: Vec<EpisodeMetrics> = runs.iter().map(|r| r.1.clone()).collect();
     let mut per_case = BTreeMap::new();
     for c in 0..cases.len() {
@@ -269,7 +279,8 @@ pub fn run(args: Args) -> Result<ExitCode> {
                         log.reset.spec.side.letter(),
                         log.reset.spec.target_index
                     ));
-                    let canvas = env::episode_picture(&env::episode_case(case, log)?, &params, log, 900)?;
+                    let canvas =
+                        env::episode_picture(&env::episode_case(case, log)?, &params, log, 900)?;
                     canvas
                         .save_png(&file)
                         .with_context(|| format!("writing {}", file.display()))?;
@@ -284,7 +295,11 @@ pub fn run(args: Args) -> Result<ExitCode> {
                 .open(path)
                 .with_context(|| format!("opening {}", path.display()))?;
             for (i, (c, m, _)) in runs.iter().enumerate() {
-                let ep_seed = episode_seed(args.seed, &cases.get(*c).unwrap().case.name, i % args.episodes);
+                let ep_seed = episode_seed(
+                    args.seed,
+                    &cases.get(*c).unwrap().case.name,
+                    i % args.episodes,
+                );
                 let spec = episode_spec(&params, &cases, *c, i % args.episodes, ep_seed)?;
                 let line = serde_json::json!({
                     "controller": name,

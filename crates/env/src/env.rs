@@ -528,6 +528,19 @@ impl<S: Simulator> Env<S> {
         self.episode.as_ref().map(|e| e.case.as_ref())
     }
 
+    /// Everything a [`Controller`](crate::Controller) may read now (observation and
+    /// privileged state); `None` before the first reset.
+    pub fn controller_input(&self) -> Option<crate::ControllerInput<'_>> {
+        Some(crate::ControllerInput {
+            obs: self.last_observation()?,
+            snapshot: self.snapshot()?,
+            course: self.course()?,
+            centerlines: &self.case_data()?.centerlines,
+            params: self.params(),
+            step: self.steps(),
+        })
+    }
+
     /// The current path length from the guidewire tip to the target, mm.
     pub fn path_length_mm(&self) -> Option<f64> {
         self.episode.as_ref().map(|e| e.path_length_mm)

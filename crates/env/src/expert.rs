@@ -86,22 +86,22 @@ impl Default for ExpertParams {
         ExpertParams {
             pair_gap_mm: 0.0,
             tip_out_mm: 4.0,
-            lead_mm: std::env::var("EX_LEAD").ok().and_then(|v| v.parse().ok()).unwrap_or(8.0),
+            lead_mm: 8.0,
             lead_past_mm: 10.0,
             lookahead_mm: 6.0,
             turn_threshold: 0.2,
             steer_push: 0.6,
             slow_push: 0.3,
             aim_tolerance_rad: 0.6,
-            pair_stall_steps: std::env::var("EX_PSS").ok().and_then(|v| v.parse().ok()).unwrap_or(30),
-            ostium_stall_steps: std::env::var("EX_OSS").ok().and_then(|v| v.parse().ok()).unwrap_or(5),
-            stall_steps: std::env::var("EX_SS").ok().and_then(|v| v.parse().ok()).unwrap_or(4),
+            pair_stall_steps: 30,
+            ostium_stall_steps: 5,
+            stall_steps: 4,
             stall_progress_mm: 1.0,
             backoff_mm: 6.0,
             retry_turn_rad: 1.2,
             wire_tries: 5,
-            wrong_branch_margin_mm: std::env::var("EX_WM").ok().and_then(|v| v.parse().ok()).unwrap_or(2.0),
-            pair_wrong_margin_mm: std::env::var("EX_PWM").ok().and_then(|v| v.parse().ok()).unwrap_or(2.5),
+            wrong_branch_margin_mm: 2.0,
+            pair_wrong_margin_mm: 2.5,
             force_limit_n: f64::INFINITY,
         }
     }
@@ -119,10 +119,9 @@ enum Mode {
     TipOut { until_s: f64 },
     /// The wire leads, aimed, until its tip passes route arc `until_s`.
     Steer { until_s: f64 },
-    /// The wire alone pulls back to this inserted length, then turns, then steers again.
+    /// The wire alone pulls back to this inserted length, then steers again (each retry aims
+    /// a further `retry_turn_rad` around the shaft).
     WireBackOff { wire_mm: f64, until_s: f64 },
-    /// The wire turns by `left_rad` more, then steers again.
-    Turn { left_rad: f64, until_s: f64 },
 }
 
 /// The scripted expert controller.
@@ -229,9 +228,8 @@ impl Controller for Expert {
             self.history_mm.push(path_mm);
         }
         let n = self.history_mm.len();
-        let stalled_for = |k: usize| {
-            n > k && self.history_mm[n - 1 - k] - path_mm < p.stall_progress_mm
-        };
+        let stalled_for =
+            |k: usize| n > k && self.history_mm[n - 1 - k] - path_mm < p.stall_progress_mm;
         let stalled = stalled_for(p.stall_steps);
         let (s_tip, s_end) = project_on_route(route, tip);
         let wire_in = wire.inserted_mm;
@@ -257,7 +255,10 @@ impl Controller for Expert {
                     a[GUIDEWIRE_TRANSLATION] = -1.0;
                 } else {
                     a[GUIDEWIRE_TRANSLATION] = room;
-                    a[CATHETER_TRANSLATION] = toward(wire_in + a[GUIDEWIRE_TRANSLATION] * step_mm - p.pair_gap_mm, cath_in);
+                    a[CATHETER_TRANSLATION] = toward(
+                        wire_in + a[GUIDEWIRE_TRANSLATION] * step_mm - p.pair_gap_mm,
+                        cath_in,
+                    );
                 }
             }
             Mode::PairBackOff {
@@ -266,9 +267,7 @@ impl Controller for Expert {
             } => {
                 let cath_tip = snap.catheter.tip_mm();
                 let (s_cath, _) = project_on_route(route, cath_tip);
-                let cath_off = input
-                    .course
-                    .in_wrong_branch(cl, &cl.nearest(cath_tip), 0.0);
+                let cath_off = input.course.in_wrong_branch(cl, &cl.nearest(cath_tip), 0.0);
                 if (cath_off || s_cath > stuck_s - p.backoff_mm) && cath_in > min_cath_mm {
                     a[CATHETER_TRANSLATION] = -1.0;
                     // The wire comes back with the catheter, its tip just inside.
@@ -380,27 +379,9 @@ impl Controller for Expert {
             Mode::WireBackOff { wire_mm, until_s } => {
                 if wire_in > wire_mm + 0.05 {
                     a[GUIDEWIRE_TRANSLATION] = toward(wire_mm, wire_in).min(0.0);
-                } else if std::env::var("EX_TURN").is_ok() {
-                    self.mode = Mode::Turn {
-                        left_rad: p.retry_turn_rad,
-                        until_s,
-                    };
                 } else {
                     self.mode = Mode::TipOut { until_s };
                 }
-            }
-            Mode::Turn { left_rad, until_s } => {
-                let r = left_rad.min(rot_step_rad);
-                a[GUIDEWIRE_ROTATION] = r / rot_step_rad;
-                self.mode = if left_rad - r > 1e-9 {
-                    Mode::Turn {
-                        left_rad: left_rad - r,
-                        until_s,
-                    }
-                } else {
-                    self.history_mm.clear();
-                    Mode::TipOut { until_s }
-                };
             }
         }
         a[CATHETER_ROTATION] = 0.0;

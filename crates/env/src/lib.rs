@@ -100,8 +100,8 @@ pub use observation::{
     OBS_GUIDEWIRE_PREV, OBS_LEN, OBS_PREV_ACTION, OBS_TARGET,
 };
 pub use params::{AugmentParams, EnvParams, TargetSubset, TipForceSample};
-pub use picture::{episode_case, episode_picture};
 pub use physics_sim::PhysicsSim;
+pub use picture::{episode_case, episode_picture};
 pub use projection::ProjectionParams;
 pub use reward::{reward, RewardInputs, RewardKind, RewardModel, RewardTerms};
 pub use rollout::{run_episode, EpisodeLog};

@@ -9,9 +9,7 @@ use physics::{Action, DeviceAction, Insertion, Sim, SimParams, StepOutput};
 
 use crate::error::{EnvError, Result};
 use crate::params::EnvParams;
-use crate::sim::{
-    DeviceCommand, DeviceStart, DeviceState, SimFailure, SimSnapshot, Simulator,
-};
+use crate::sim::{DeviceCommand, DeviceStart, DeviceState, SimFailure, SimSnapshot, Simulator};
 
 /// The physics simulator behind the env's [`Simulator`] interface.
 #[derive(Clone, Debug)]
@@ -67,7 +65,11 @@ impl PhysicsSim {
 }
 
 impl Simulator for PhysicsSim {
-    fn reset(&mut self, _lumen: &dyn Lumen, start: &DeviceStart) -> Result<SimSnapshot, SimFailure> {
+    fn reset(
+        &mut self,
+        _lumen: &dyn Lumen,
+        start: &DeviceStart,
+    ) -> Result<SimSnapshot, SimFailure> {
         let mut sim = Sim::new(
             self.params,
             Insertion {
@@ -83,7 +85,11 @@ impl Simulator for PhysicsSim {
         Ok(snap)
     }
 
-    fn step(&mut self, lumen: &dyn Lumen, command: &DeviceCommand) -> Result<SimSnapshot, SimFailure> {
+    fn step(
+        &mut self,
+        lumen: &dyn Lumen,
+        command: &DeviceCommand,
+    ) -> Result<SimSnapshot, SimFailure> {
         let sim = self
             .sim
             .as_mut()

@@ -1,7 +1,7 @@
 //! Running whole episodes with a controller: what evaluation, demonstration recording and
 //! pictures share.
 
-use crate::controller::{Controller, ControllerInput};
+use crate::controller::Controller;
 use crate::demo::{DemoEpisodeMeta, DemoStep};
 use crate::env::Env;
 use crate::episode::{EpisodeSpec, ResetInfo, StepOutcome};
@@ -89,22 +89,8 @@ pub fn run_episode<S: Simulator>(
     let mut steps = vec![record(env, None, None)];
     loop {
         let action = {
-            let (Some(obs), Some(snapshot), Some(course), Some(cd)) = (
-                env.last_observation(),
-                env.snapshot(),
-                env.course(),
-                env.case_data(),
-            ) else {
-                return Err(EnvError::NotReset);
-            };
-            controller.act(&ControllerInput {
-                obs,
-                snapshot,
-                course,
-                centerlines: &cd.centerlines,
-                params: env.params(),
-                step: env.steps(),
-            })
+            let input = env.controller_input().ok_or(EnvError::NotReset)?;
+            controller.act(&input)
         };
         let out = env.step(&action)?;
         steps.push(record(env, Some(action), Some(&out)));
