@@ -435,7 +435,8 @@ fn metrics_row(steps: u64, updates: u64, wall_s: f64, e: &EvalSummary) -> String
 }
 
 /// Header of `progress.csv` (one row per phase after learning starts; `/`-namespaced names).
-pub const PROGRESS_HEADER: &str = "exploration_steps,updates,wall_s,loss/q1,loss/q2,loss/policy,alpha,\
+pub const PROGRESS_HEADER: &str =
+    "exploration_steps,updates,wall_s,loss/q1,loss/q2,loss/policy,alpha,\
 policy/entropy,q/mean,episode/return,episode/success,episode/length";
 
 fn append_line(path: &Path, header: &str, line: &str) -> Result<(), AgentError> {

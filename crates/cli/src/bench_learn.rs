@@ -169,21 +169,48 @@ pub struct TrainArgs {
     /// Exploration steps to time after heatup.
     #[arg(long, default_value_t = 4_000)]
     pub steps: u64,
+    /// The task: `nav` (vasc01, experiment-1 training targets, reward R1, device mechanics)
+    /// or `toy` (no simulator cost: the learner's ceiling).
+    #[arg(long, value_enum, default_value_t = crate::train::EnvKind::Nav)]
+    pub task: crate::train::EnvKind,
 }
 
 /// Run `endonav bench train`: end-to-end exploration steps per second with the rollout worker
-/// and the learner both busy (toy task: the simulator costs nothing, so this is the learner's
-/// ceiling; the real task's figure comes with the env crate).
+/// and the learner both busy (on the toy task the simulator costs nothing, so that figure is
+/// the learner's ceiling).
 pub fn run_train(args: TrainArgs) -> Result<ExitCode> {
+    match args.task {
+        crate::train::EnvKind::Nav => {
+            let spec = crate::train::EnvSpec::new(
+                crate::train::EnvKind::Nav,
+                &["vasc01".to_string()],
+                crate::train::TargetsArg::Exp1,
+                env::RewardKind::R1,
+            );
+            let config = preset(&args.preset)?;
+            let make = crate::train::nav_factory(&spec, config.eval_seed)?;
+            bench_train_with(&args, make, "navigation task, vasc01, physics")
+        }
+        _ => {
+            let make = |_: EnvRole| -> Result<PointReach, agent::EnvError> {
+                Ok(PointReach::new(PointReachParams::default()))
+            };
+            bench_train_with(&args, make, "toy task")
+        }
+    }
+}
+
+fn bench_train_with<E: agent::Environment>(
+    args: &TrainArgs,
+    make: impl FnMut(EnvRole) -> Result<E, agent::EnvError>,
+    task: &str,
+) -> Result<ExitCode> {
     let mut config = preset(&args.preset)?;
     config.heatup_steps = config.heatup_steps.min(2_000);
     config.total_steps = config.heatup_steps + args.steps;
     config.eval_every_steps = 0;
     config.eval_episodes = 1;
     config.checkpoint_every_steps = 0;
-    let make = |_: EnvRole| -> Result<PointReach, agent::EnvError> {
-        Ok(PointReach::new(PointReachParams::default()))
-    };
     let mut trainer = Trainer::new(&config, make, None)?;
     let mut mark: Option<(Instant, u64, u64)> = None;
     let mut last = (0u64, 0u64);
@@ -198,7 +225,7 @@ pub fn run_train(args: TrainArgs) -> Result<ExitCode> {
     };
     let dt = t0.elapsed().as_secs_f64();
     println!(
-        "bench train (preset {}, toy task, parallel {}, {} envs): {:.0} exploration steps/s, {:.1} updates/s after heatup",
+        "bench train (preset {}, {task}, parallel {}, {} envs): {:.0} exploration steps/s, {:.1} updates/s after heatup",
         args.preset,
         config.parallel,
         config.n_envs,

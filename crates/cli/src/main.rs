@@ -6,9 +6,12 @@ use clap::{Parser, Subcommand};
 
 mod anatomy;
 mod bench;
+mod bench_env;
 mod bench_learn;
 mod common;
 mod curve;
+mod demo;
+mod eval;
 mod simulate;
 mod train;
 
@@ -29,11 +32,15 @@ enum Command {
     /// Run the device simulator on a case with scripted actions (or a pilot); write
     /// fluoroscopy-like frames and a GIF.
     Simulate(simulate::Args),
-    /// Train a Soft Actor-Critic agent (for now on the toy task: the env crate's physics
-    /// simulator is not here yet).
+    /// Train a Soft Actor-Critic agent (navigation task on the device mechanics, or the toy
+    /// task); progress bar, evaluations, checkpoints, --resume.
     Train(train::TrainArgs),
-    /// Evaluate a checkpoint with the deterministic policy on fixed seeds.
-    Eval(train::EvalArgs),
+    /// Evaluate a controller (expert, random, push) or a trained checkpoint on the navigation
+    /// task: the paper's metrics.
+    Eval(eval::Args),
+    /// Demonstrations: record with a controller, summarise a set.
+    #[command(subcommand)]
+    Demo(demo::DemoCmd),
     /// Benchmarks (figures for BENCHMARKS.md).
     #[command(subcommand)]
     Bench(BenchCmd),
@@ -55,7 +62,8 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Anatomy(cmd) => anatomy::run(cmd),
         Command::Simulate(args) => simulate::run(args),
         Command::Train(args) => train::run_train(args),
-        Command::Eval(args) => train::run_eval(args),
+        Command::Eval(args) => eval::run(args),
+        Command::Demo(cmd) => demo::run(cmd),
         Command::Bench(BenchCmd::Sim(cmd)) => bench::run(cmd),
         Command::Bench(BenchCmd::Learn(args)) => bench_learn::run_learn(args),
         Command::Bench(BenchCmd::Train(args)) => bench_learn::run_train(args),

@@ -1,13 +1,15 @@
-//! `endonav train` and `endonav eval`: Soft Actor-Critic runs and evaluation of checkpoints.
+//! `endonav train`: Soft Actor-Critic runs with a progress bar, evaluations, checkpoints,
+//! `--resume`, and a closing evaluation table.
 //!
-//! Tasks (`--env`): the toy point-reaching task (`agent::PointReach`), its memory variant,
-//! and the navigation task of the `env` crate with its kinematic stub simulator
-//! (`nav-stub`, an end-to-end check: the guidewire slides along the route to one target).
-//! Training on the navigation task with the device mechanics (`env`'s physics simulator)
-//! is not wired in yet: that simulator adapter has not landed.
+//! Tasks (`--env`): the navigation task of the `env` crate on the device mechanics
+//! (`env::Env<env::PhysicsSim>`, the default), and the toy point-reaching task
+//! (`agent::PointReach`) with its memory variant, which learn in seconds.
 //!
-//! The task a run uses is saved as `env.toml` in its folder, so `--resume` and `eval`
-//! rebuild the same environments.
+//! The task a run uses is saved as `env.toml` in its folder, so `--resume` and
+//! `endonav eval --checkpoint` rebuild the same environments. The navigation task's
+//! evaluations during training run exactly the episodes `endonav eval --checkpoint DIR`
+//! runs by default (same specs and seeds, see [`ScheduledNav`]), so that command
+//! reproduces `metrics.csv`'s figures.
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -15,13 +17,12 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
 use agent::{
-    EnvRole, Environment, EvalSummary, MeanSd, NavEnv, Outcome, PointReach, PointReachParams,
-    PolicySnapshot, SacConfig, Trainer,
+    EnvRole, Environment, EpisodeStats, EvalSummary, MeanSd, NavEnv, Outcome, PointReach,
+    PointReachParams, PolicySnapshot, SacConfig, Step, Trainer,
 };
 use anatomy::render::{Canvas, Rgb};
-use anatomy::Side;
 use anyhow::{anyhow, bail, Context, Result};
-use env::{CaseSet, EnvParams, RewardKind, StubParams, StubSim, TargetSubset};
+use env::{CaseSet, EnvParams, PhysicsSim, RewardKind, TargetSubset};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::{Deserialize, Serialize};
 
@@ -29,15 +30,23 @@ use serde::{Deserialize, Serialize};
 #[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum EnvKind {
+    /// The navigation task (env crate) on the device mechanics (physics crate).
+    Nav,
     /// The toy point-reaching task (2-D point, random goal, 4-D action).
     Toy,
     /// The toy task with the goal shown only in the first observation: solving it needs
     /// the LSTM's memory (and windows that reach back to the episode start).
     ToyMemory,
-    /// The navigation task (env crate: observations, reward, metrics) on --case, right side,
-    /// target 0, with the kinematic stub simulator (no mechanics): an end-to-end check of
-    /// the pipeline, not the paper's experiment.
-    NavStub,
+}
+
+/// Which targets a navigation run trains and evaluates on.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TargetsArg {
+    /// The paper's experiment 1: train on targets 0, 2, 4, 6, 8 of each side, evaluate on
+    /// targets 1, 3, 5, 7, 9.
+    Exp1,
+    /// All ten targets per side, for training and evaluation (experiment 2).
+    All,
 }
 
 /// The task of a run, saved as `env.toml` in its folder.
@@ -46,20 +55,45 @@ pub enum EnvKind {
 pub struct EnvSpec {
     /// Which task.
     pub kind: EnvKind,
-    /// The navigation task's definition (nav-* kinds only).
+    /// The navigation task of the training environments (`nav` only).
     pub nav: Option<EnvParams>,
+    /// The navigation task of the evaluation environments (`nav` only).
+    pub nav_eval: Option<EnvParams>,
 }
 
 impl EnvSpec {
-    fn new(kind: EnvKind, case: &str, reward: RewardKind) -> Self {
-        let nav = (kind == EnvKind::NavStub).then(|| EnvParams {
-            cases: vec![case.to_string()],
-            sides: vec![Side::Right],
-            targets: TargetSubset::Indices(vec![0]),
+    /// The task of `kind`; for `nav`, on `cases` with `targets` and `reward`.
+    pub fn new(kind: EnvKind, cases: &[String], targets: TargetsArg, reward: RewardKind) -> Self {
+        if kind != EnvKind::Nav {
+            return Self {
+                kind,
+                nav: None,
+                nav_eval: None,
+            };
+        }
+        let (train, eval) = match targets {
+            TargetsArg::Exp1 => (
+                TargetSubset::Experiment1Train,
+                TargetSubset::Experiment1Eval,
+            ),
+            TargetsArg::All => (TargetSubset::All, TargetSubset::All),
+        };
+        let base = EnvParams {
+            cases: cases.to_vec(),
             reward,
             ..EnvParams::default()
-        });
-        Self { kind, nav }
+        };
+        Self {
+            kind,
+            nav: Some(EnvParams {
+                targets: train,
+                ..base.clone()
+            }),
+            nav_eval: Some(EnvParams {
+                targets: eval,
+                ..base
+            }),
+        }
     }
 
     fn toy_params(&self) -> PointReachParams {
@@ -72,15 +106,26 @@ impl EnvSpec {
         }
     }
 
+    /// The training and evaluation task parameters of a navigation run.
+    pub fn nav_params(&self) -> Result<(EnvParams, EnvParams)> {
+        match (&self.nav, &self.nav_eval) {
+            (Some(t), Some(e)) => {
+                t.validate()?;
+                e.validate()?;
+                Ok((t.clone(), e.clone()))
+            }
+            _ => bail!("env.toml: kind nav needs [nav] and [nav_eval] tables"),
+        }
+    }
+
     fn save(&self, dir: &Path) -> Result<()> {
         let p = dir.join("env.toml");
         let text = toml::to_string(self).context("serialising env.toml")?;
         std::fs::write(&p, text).with_context(|| format!("writing {}", p.display()))
     }
 
-    /// `env.toml` from a run folder, or from the parent of a checkpoint folder; a run without
-    /// one (older runs) is the toy task.
-    fn load_near(path: &Path) -> Result<Self> {
+    /// `env.toml` from a run folder, or from the parent of a checkpoint folder.
+    pub fn load_near(path: &Path) -> Result<Self> {
         for dir in [Some(path), path.parent()].into_iter().flatten() {
             let p = dir.join("env.toml");
             if p.exists() {
@@ -89,7 +134,15 @@ impl EnvSpec {
                 return toml::from_str(&text).with_context(|| format!("parsing {}", p.display()));
             }
         }
-        Ok(Self::new(EnvKind::Toy, "", RewardKind::R1))
+        bail!(
+            "no env.toml in {} or its parent folder: is it a run folder or a checkpoint in one?",
+            path.display()
+        )
+    }
+
+    /// Whether this is a toy task.
+    pub fn is_toy(&self) -> bool {
+        self.kind != EnvKind::Nav
     }
 }
 
@@ -98,44 +151,99 @@ fn toy_factory(spec: &EnvSpec) -> impl FnMut(EnvRole) -> Result<PointReach, agen
     move |_role| Ok(PointReach::new(params.clone()))
 }
 
-/// The stub navigation task: every environment's stub follows the route to the one target.
-fn nav_stub_factory(
+/// A navigation environment of a run: training environments draw their episodes from the
+/// seed ([`env::Env::reset`]); evaluation environments run the fixed schedule of
+/// `endonav eval` ([`ScheduledNav`]).
+pub enum NavRunEnv {
+    /// A training environment.
+    Train(NavEnv<PhysicsSim>),
+    /// An evaluation environment.
+    Eval(ScheduledNav),
+}
+
+/// An evaluation environment whose episode `i` (reset with seed `base_seed + i`) is episode
+/// `k = i / n_cases` of case `i % n_cases` of `endonav eval` with `--seed base_seed`
+/// (`crate::eval::episode_spec`: sides alternate, targets cycle, rotations from the episode
+/// seed).
+pub struct ScheduledNav {
+    env: NavEnv<PhysicsSim>,
+    base_seed: u64,
+}
+
+impl Environment for NavRunEnv {
+    fn obs_dim(&self) -> usize {
+        env::OBS_LEN
+    }
+    fn action_dim(&self) -> usize {
+        env::ACTION_LEN
+    }
+    fn reset(&mut self, seed: u64) -> Result<Vec<f32>, agent::EnvError> {
+        match self {
+            NavRunEnv::Train(e) => e.reset(seed),
+            NavRunEnv::Eval(s) => {
+                let i = seed.wrapping_sub(s.base_seed) as usize;
+                let inner = s.env.inner_mut();
+                let cases = inner.cases().clone();
+                let n = cases.len().max(1);
+                let (c, k) = (i % n, i / n);
+                let name = &cases.get(c).ok_or("case index out of range")?.case.name;
+                let ep_seed = crate::eval::episode_seed(s.base_seed, name, k);
+                let spec = crate::eval::episode_spec(inner.params(), &cases, c, k, ep_seed)?;
+                let (obs, _) = inner.reset_to(spec)?;
+                Ok(obs.to_vec())
+            }
+        }
+    }
+    fn step(&mut self, action: &[f32]) -> Result<Step, agent::EnvError> {
+        match self {
+            NavRunEnv::Train(e) => e.step(action),
+            NavRunEnv::Eval(s) => s.env.step(action),
+        }
+    }
+    fn episode_stats(&self) -> EpisodeStats {
+        match self {
+            NavRunEnv::Train(e) => e.episode_stats(),
+            NavRunEnv::Eval(s) => s.env.episode_stats(),
+        }
+    }
+}
+
+/// Environments of a navigation run (the cases are loaded once and shared).
+pub fn nav_factory(
     spec: &EnvSpec,
-) -> Result<impl FnMut(EnvRole) -> Result<NavEnv<StubSim>, agent::EnvError>> {
-    let params = spec
-        .nav
-        .clone()
-        .ok_or_else(|| anyhow!("env.toml: kind nav-stub needs a [nav] table"))?;
-    let cases = Arc::new(CaseSet::load(&params.cases)?);
-    let mut probe = env::Env::new(
-        params.clone(),
-        cases.clone(),
-        StubSim::new(StubParams::default()),
-    )?;
-    probe.reset(Some(0))?;
-    let route = probe
-        .course()
-        .map(|c| c.route_mm().to_vec())
-        .ok_or_else(|| anyhow!("no route"))?;
-    Ok(move |_role| {
-        let stub = StubParams {
-            routes_mm: vec![route.clone()],
-            ..StubParams::default()
+    eval_seed: u64,
+) -> Result<impl FnMut(EnvRole) -> Result<NavRunEnv, agent::EnvError>> {
+    let (train, eval) = spec.nav_params()?;
+    let train_cases = Arc::new(CaseSet::load(&train.cases).context("loading the cases")?);
+    let eval_cases = if eval.cases == train.cases {
+        train_cases.clone()
+    } else {
+        Arc::new(CaseSet::load(&eval.cases).context("loading the evaluation cases")?)
+    };
+    Ok(move |role| {
+        let (p, cases) = match role {
+            EnvRole::Train(_) => (&train, &train_cases),
+            EnvRole::Eval(_) => (&eval, &eval_cases),
         };
-        NavEnv::build(params.clone(), cases.clone(), StubSim::new(stub))
+        let sim = PhysicsSim::new(physics::SimParams::default(), p)?;
+        let env = NavEnv::build(p.clone(), cases.clone(), sim)?;
+        Ok(match role {
+            EnvRole::Train(_) => NavRunEnv::Train(env),
+            EnvRole::Eval(_) => NavRunEnv::Eval(ScheduledNav {
+                env,
+                base_seed: eval_seed,
+            }),
+        })
     })
 }
 
 /// Arguments of `endonav train`.
 #[derive(clap::Args, Debug)]
-#[command(
-    after_help = "NOTE: the navigation task with device mechanics is not wired in yet (the env \
-crate's physics simulator adapter has not landed); --env nav-stub runs the real task logic \
-with a kinematic stub.\n\
-Examples:\n  endonav train --config configs/quick.toml --out runs/quick\n  \
-endonav train --config configs/quick.toml --out runs/stub --env nav-stub --case vasc01\n  \
-endonav train --resume runs/quick"
-)]
+#[command(after_help = "Examples:\n  \
+endonav train --config configs/quick.toml --out runs/quick\n  \
+endonav train --config configs/cpu.toml --out runs/exp1-vasc01-r1 --cases vasc01 --targets exp1 --reward r1\n  \
+endonav train --resume runs/exp1-vasc01-r1\n  \
+endonav eval --checkpoint runs/exp1-vasc01-r1/best --json")]
 pub struct TrainArgs {
     /// Hyperparameters (TOML, see configs/: paper, cpu, quick, toy).
     #[arg(long, required_unless_present = "resume", conflicts_with = "resume")]
@@ -158,14 +266,25 @@ pub struct TrainArgs {
     #[arg(long)]
     pub force: bool,
     /// The task.
-    #[arg(long, value_enum, default_value_t = EnvKind::Toy, conflicts_with = "resume")]
+    #[arg(long, value_enum, default_value_t = EnvKind::Nav, conflicts_with = "resume")]
     pub env: EnvKind,
-    /// Vasculature of the navigation task (built-in name or case JSON).
-    #[arg(long, default_value = "vasc01", conflicts_with = "resume")]
-    pub case: String,
+    /// Vasculatures of the navigation task, comma-separated (built-in names or case JSON).
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "vasc01",
+        conflicts_with = "resume"
+    )]
+    pub cases: Vec<String>,
+    /// Targets of the navigation task (exp1: train on the even, evaluate on the odd ones).
+    #[arg(long, value_enum, default_value_t = TargetsArg::Exp1, conflicts_with = "resume")]
+    pub targets: TargetsArg,
     /// Reward of the navigation task (r1 … r6; r2, r3, r5, r6 need a reward model).
     #[arg(long, default_value = "r1", value_parser = parse_reward, conflicts_with = "resume")]
     pub reward: RewardKind,
+    /// Do not evaluate best/ at the end (the closing table).
+    #[arg(long)]
+    pub no_final_table: bool,
 }
 
 fn parse_reward(s: &str) -> Result<RewardKind, String> {
@@ -190,13 +309,16 @@ pub fn run_train(args: TrainArgs) -> Result<ExitCode> {
         })
         .context("installing the Ctrl-C handler")?;
     }
-    match (&args.resume, &args.config, &args.out) {
+    let (dir, outcome) = match (&args.resume, &args.config, &args.out) {
         (Some(dir), _, _) => {
             let spec = EnvSpec::load_near(dir)?;
-            match spec.kind {
-                EnvKind::Toy | EnvKind::ToyMemory => resume_with(dir, toy_factory(&spec), &stop),
-                EnvKind::NavStub => resume_with(dir, nav_stub_factory(&spec)?, &stop),
-            }
+            let outcome = if spec.is_toy() {
+                resume_with(dir, toy_factory(&spec), &stop)?
+            } else {
+                let config = agent::SacConfig::from_toml_file(&dir.join("config.toml"))?;
+                resume_with(dir, nav_factory(&spec, config.eval_seed)?, &stop)?
+            };
+            (dir.clone(), outcome)
         }
         (None, Some(config), Some(out)) => {
             let mut c = SacConfig::from_toml_file(config)?;
@@ -217,16 +339,28 @@ pub fn run_train(args: TrainArgs) -> Result<ExitCode> {
                 std::fs::remove_dir_all(out)
                     .with_context(|| format!("removing {}", out.display()))?;
             }
-            let spec = EnvSpec::new(args.env, &args.case, args.reward);
-            match spec.kind {
-                EnvKind::Toy | EnvKind::ToyMemory => {
-                    start_with(&c, &spec, out, toy_factory(&spec), &stop)
-                }
-                EnvKind::NavStub => start_with(&c, &spec, out, nav_stub_factory(&spec)?, &stop),
-            }
+            let spec = EnvSpec::new(args.env, &args.cases, args.targets, args.reward);
+            let outcome = if spec.is_toy() {
+                start_with(&c, &spec, out, toy_factory(&spec), &stop)?
+            } else {
+                start_with(&c, &spec, out, nav_factory(&spec, c.eval_seed)?, &stop)?
+            };
+            (out.clone(), outcome)
         }
         _ => bail!("give --config and --out, or --resume"),
+    };
+    if outcome == Outcome::Interrupted {
+        return Ok(ExitCode::from(130));
     }
+    let best = dir.join("best");
+    if !args.no_final_table && best.join("checkpoint.bin").exists() {
+        eprintln!(
+            "evaluating {} on the episodes of the run's evaluations:",
+            best.display()
+        );
+        crate::eval::print_checkpoint_table(&best)?;
+    }
+    Ok(ExitCode::SUCCESS)
 }
 
 fn start_with<E: Environment>(
@@ -235,7 +369,7 @@ fn start_with<E: Environment>(
     out: &Path,
     make: impl FnMut(EnvRole) -> Result<E, agent::EnvError>,
     stop: &AtomicBool,
-) -> Result<ExitCode> {
+) -> Result<Outcome> {
     let trainer = Trainer::new(config, make, Some(out))?;
     spec.save(out)?;
     drive(trainer, out, stop)
@@ -245,7 +379,7 @@ fn resume_with<E: Environment>(
     dir: &Path,
     make: impl FnMut(EnvRole) -> Result<E, agent::EnvError>,
     stop: &AtomicBool,
-) -> Result<ExitCode> {
+) -> Result<Outcome> {
     let t = Trainer::resume(dir, make).with_context(|| format!("resuming {}", dir.display()))?;
     eprintln!(
         "resuming {} at {} exploration steps",
@@ -260,7 +394,7 @@ fn drive<E: Environment>(
     mut trainer: Trainer<E>,
     dir: &Path,
     stop: &AtomicBool,
-) -> Result<ExitCode> {
+) -> Result<Outcome> {
     let bar = ProgressBar::new(trainer.config.total_steps);
     bar.set_style(
         ProgressStyle::with_template(
@@ -271,15 +405,25 @@ fn drive<E: Environment>(
     );
     bar.set_position(trainer.steps());
     let title = format!("{} (seed {})", dir.display(), trainer.config.seed);
+    let mut last_line = std::time::Instant::now();
     let outcome = trainer.run(stop, &mut |p| {
         bar.set_position(p.steps);
         let eval = p
             .last_eval_success
             .map_or("-".into(), |s| format!("{:.0} %", s * 100.0));
-        bar.set_message(format!(
-            "| {} episodes, {:.0} steps/s, {:.1} updates/s, eval success {eval}",
+        let recent = p
+            .recent_success
+            .map_or("-".into(), |s| format!("{:.0} %", s * 100.0));
+        let msg = format!(
+            "| {} episodes, {:.0} steps/s, {:.1} updates/s, eval success {eval}, last 100 training episodes {recent}",
             p.episodes, p.steps_per_s, p.updates_per_s
-        ));
+        );
+        // Without a terminal (a log file), a plain progress line every minute.
+        if bar.is_hidden() && last_line.elapsed().as_secs() >= 60 {
+            last_line = std::time::Instant::now();
+            eprintln!("{}/{} steps {msg}", p.steps, p.total_steps);
+        }
+        bar.set_message(msg);
         if let Some(e) = &p.eval {
             let line = format!("eval at {} steps: {}", p.steps, summary_line(e));
             if bar.is_hidden() {
@@ -300,7 +444,6 @@ fn drive<E: Environment>(
     match outcome {
         Outcome::Finished => {
             eprintln!("finished: {}", dir.display());
-            Ok(ExitCode::SUCCESS)
         }
         Outcome::Interrupted => {
             eprintln!(
@@ -308,9 +451,9 @@ fn drive<E: Environment>(
                 trainer.steps(),
                 dir.display()
             );
-            Ok(ExitCode::from(130))
         }
     }
+    Ok(outcome)
 }
 
 fn ms(m: &Option<MeanSd>, unit: &str) -> String {
@@ -325,146 +468,6 @@ fn summary_line(e: &EvalSummary) -> String {
         ms(&e.procedure_time_s, " s"),
         ms(&e.path_ratio, "")
     )
-}
-
-/// Arguments of `endonav eval`.
-#[derive(clap::Args, Debug)]
-pub struct EvalArgs {
-    /// A checkpoint folder: a run's best/ or checkpoint/, or the run folder itself.
-    #[arg(long)]
-    pub checkpoint: PathBuf,
-    /// Evaluation episodes (per case for the navigation task); episode i starts from seed
-    /// --seed + i.
-    #[arg(long, default_value_t = 80)]
-    pub episodes: usize,
-    /// Seed of the first episode (default: the run's eval_seed, i.e. its evaluation episodes).
-    #[arg(long)]
-    pub seed: Option<u64>,
-    /// Vasculatures to evaluate on (navigation task; default: the run's own).
-    #[arg(long, value_delimiter = ',')]
-    pub cases: Vec<String>,
-    /// Print the report as JSON (navigation task: the env's metrics summary per case and
-    /// overall, the format the scripted expert reports).
-    #[arg(long)]
-    pub json: bool,
-    /// Write one picture per episode into this folder.
-    #[arg(long)]
-    pub render: Option<PathBuf>,
-}
-
-/// Run `endonav eval`.
-pub fn run_eval(args: EvalArgs) -> Result<ExitCode> {
-    let (config, policy) = agent::load_policy(&args.checkpoint)?;
-    let seed = args.seed.unwrap_or(config.eval_seed);
-    let spec = EnvSpec::load_near(&args.checkpoint)?;
-    match spec.kind {
-        EnvKind::Toy | EnvKind::ToyMemory => {
-            if !args.cases.is_empty() {
-                bail!("--cases applies to the navigation task; this run used the toy task");
-            }
-            let mut envs: Vec<PointReach> = (0..config.eval_envs())
-                .map(|i| toy_factory(&spec)(EnvRole::Eval(i)))
-                .collect::<Result<_, _>>()
-                .map_err(|e| anyhow!("{e}"))?;
-            let results = agent::evaluate(&mut envs, &policy, args.episodes, seed)?;
-            let summary = EvalSummary::of(&results);
-            if let Some(dir) = &args.render {
-                std::fs::create_dir_all(dir)
-                    .with_context(|| format!("creating {}", dir.display()))?;
-                for i in 0..args.episodes {
-                    let out = dir.join(format!("episode_{i:03}.png"));
-                    render_toy_episode(&policy, spec.toy_params(), seed + i as u64, &out)?;
-                }
-            }
-            if args.json {
-                println!("{}", serde_json::to_string_pretty(&summary)?);
-            } else {
-                println!("{}: {}", args.checkpoint.display(), summary_line(&summary));
-                println!("  mean return {}", ms(&summary.ret, ""));
-            }
-        }
-        EnvKind::NavStub => {
-            if args.render.is_some() {
-                bail!("--render is not available for the navigation task yet");
-            }
-            let base = spec
-                .nav
-                .clone()
-                .ok_or_else(|| anyhow!("env.toml lacks [nav]"))?;
-            let cases = if args.cases.is_empty() {
-                base.cases.clone()
-            } else {
-                args.cases.clone()
-            };
-            let mut per_case = serde_json::Map::new();
-            let mut all = Vec::new();
-            for case in &cases {
-                let case_spec = EnvSpec {
-                    nav: Some(EnvParams {
-                        cases: vec![case.clone()],
-                        ..base.clone()
-                    }),
-                    ..spec.clone()
-                };
-                let mut make = nav_stub_factory(&case_spec)?;
-                let mut env = make(EnvRole::Eval(0)).map_err(|e| anyhow!("{e}"))?;
-                let metrics = nav_episodes(&mut env, &policy, args.episodes, seed)?;
-                let summary = env::summarise(&metrics);
-                if !args.json {
-                    println!(
-                        "{case}: success {:.1} % of {}, procedure time {} s, path ratio {:.3}, mean tip force {:.3} N",
-                        summary.success_rate * 100.0,
-                        summary.episodes,
-                        summary.procedure_time_s.map_or("-".into(), |t| format!("{t:.2}")),
-                        summary.path_ratio,
-                        summary.mean_tip_force_n
-                    );
-                }
-                per_case.insert(case.clone(), serde_json::to_value(&summary)?);
-                all.extend(metrics);
-            }
-            let overall = env::summarise(&all);
-            if args.json {
-                let report = serde_json::json!({ "checkpoint": args.checkpoint, "cases": per_case, "overall": overall });
-                println!("{}", serde_json::to_string_pretty(&report)?);
-            } else {
-                println!(
-                    "overall: success {:.1} % of {}",
-                    overall.success_rate * 100.0,
-                    overall.episodes
-                );
-            }
-        }
-    }
-    Ok(ExitCode::SUCCESS)
-}
-
-/// Deterministic-policy episodes on the navigation task, episode i from seed `seed + i`.
-fn nav_episodes<S: env::Simulator>(
-    env: &mut NavEnv<S>,
-    policy: &PolicySnapshot,
-    episodes: usize,
-    seed: u64,
-) -> Result<Vec<env::EpisodeMetrics>> {
-    let mut out = Vec::with_capacity(episodes);
-    for i in 0..episodes {
-        let mut obs = env.reset(seed + i as u64).map_err(|e| anyhow!("{e}"))?;
-        let mut state = policy.zero_state();
-        loop {
-            let a = policy.act(&obs, &mut state, None);
-            let s = env.step(&a).map_err(|e| anyhow!("{e}"))?;
-            obs = s.obs;
-            if s.terminated || s.truncated {
-                break;
-            }
-        }
-        out.push(
-            env.metrics()
-                .cloned()
-                .ok_or_else(|| anyhow!("episode {i} has no metrics"))?,
-        );
-    }
-    Ok(out)
 }
 
 /// The toy episode's path (blue), start (grey) and goal disc (green), 400 × 400 px.
@@ -505,5 +508,46 @@ fn render_toy_episode(
     c.polyline(&pts, 2.0, Rgb::new(0.1, 0.35, 0.78));
     c.disc(pts[0], 5.0, Rgb::grey(0.4));
     c.save_png(out)?;
+    Ok(())
+}
+
+/// `endonav eval --checkpoint` of a toy-task run: the deterministic policy on `episodes`
+/// episodes from seeds `seed`, `seed + 1`, …; prints a line or JSON (`overall`).
+pub fn eval_toy(
+    checkpoint: &Path,
+    episodes: usize,
+    seed: Option<u64>,
+    render: Option<&Path>,
+    json: bool,
+) -> Result<()> {
+    let (config, policy) = agent::load_policy(checkpoint)?;
+    let seed = seed.unwrap_or(config.eval_seed);
+    let spec = EnvSpec::load_near(checkpoint)?;
+    let mut envs: Vec<PointReach> = (0..config.eval_envs())
+        .map(|i| toy_factory(&spec)(EnvRole::Eval(i)))
+        .collect::<Result<_, _>>()
+        .map_err(|e| anyhow!("{e}"))?;
+    let results = agent::evaluate(&mut envs, &policy, episodes, seed)?;
+    let summary = EvalSummary::of(&results);
+    if let Some(dir) = render {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        for i in 0..episodes {
+            let out = dir.join(format!("episode_{i:03}.png"));
+            render_toy_episode(&policy, spec.toy_params(), seed + i as u64, &out)?;
+        }
+    }
+    if json {
+        let report = serde_json::json!({
+            "controller": "sac",
+            "checkpoint": checkpoint,
+            "task": spec.kind,
+            "overall": summary,
+            "seed": seed,
+        });
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    } else {
+        println!("{}: {}", checkpoint.display(), summary_line(&summary));
+        println!("  mean return {}", ms(&summary.ret, ""));
+    }
     Ok(())
 }

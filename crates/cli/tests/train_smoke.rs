@@ -1,5 +1,7 @@
-//! Smoke test of `endonav train` / `train --resume` / `eval` on a run of a few hundred steps:
-//! the run folder gets its files, and evaluation reads the best checkpoint.
+//! Smoke tests of `endonav train` / `train --resume` / `eval --checkpoint` on runs of a few
+//! hundred steps (toy task; navigation task on the device mechanics): the run folder gets its
+//! files, evaluation reads the best checkpoint, and on the navigation task `endonav eval
+//! --checkpoint` repeats the run's own evaluation exactly (same episodes, same numbers).
 
 use std::process::Command;
 
@@ -19,7 +21,7 @@ fn train_resume_and_eval_a_tiny_run() {
     let run = dir.join("run");
     let exe = env!("CARGO_BIN_EXE_endonav");
     let out = Command::new(exe)
-        .args(["train", "--config"])
+        .args(["train", "--env", "toy", "--config"])
         .arg(&config)
         .arg("--out")
         .arg(&run)
@@ -67,10 +69,12 @@ fn train_resume_and_eval_a_tiny_run() {
         .output()
         .unwrap();
     assert!(!out.status.success());
+    let episodes_out = dir.join("episodes.jsonl");
     let out = Command::new(exe)
         .args(["eval", "--checkpoint"])
         .arg(run.join("best"))
-        .args(["--episodes", "3", "--json"])
+        .args(["--episodes", "3", "--json", "--episodes-out"])
+        .arg(&episodes_out)
         .output()
         .unwrap();
     assert!(
@@ -79,56 +83,48 @@ fn train_resume_and_eval_a_tiny_run() {
         String::from_utf8_lossy(&out.stderr)
     );
     let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    assert_eq!(report["episodes"], 3);
-    assert!(report["success_rate"]
-        .as_f64()
-        .is_some_and(|s| (0.0..=1.0).contains(&s)));
-    std::fs::remove_dir_all(&dir).unwrap();
-}
-
-#[test]
-fn nav_stub_run_and_eval_report_the_env_metrics() {
-    let dir = std::env::temp_dir().join(format!("endonav-train-nav-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    let config = dir.join("tiny.toml");
-    std::fs::write(
-        &config,
-        "total_steps = 200\nn_envs = 2\nphase_steps = 50\nheatup_steps = 100\nupdates_per_step = 0.1\n\
-         lstm_units = 8\nhidden = [16]\nbatch_size = 4\nsequence_steps = 4\nburn_in_steps = 2\n\
-         eval_every_steps = 0\neval_episodes = 2\ncheckpoint_every_steps = 0\n",
-    )
-    .unwrap();
-    let run = dir.join("run");
-    let exe = env!("CARGO_BIN_EXE_endonav");
-    let out = Command::new(exe)
-        .args(["train", "--env", "nav-stub", "--case", "vasc01", "--config"])
-        .arg(&config)
-        .arg("--out")
-        .arg(&run)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    assert_eq!(report["controller"], "sac");
+    assert_eq!(report["overall"]["episodes"], 3);
+    assert_eq!(report["per_case"]["vasc01"]["episodes"], 3);
+    // The run's own (final) evaluation ran the same three episodes: the same numbers.
+    let metrics = std::fs::read_to_string(run.join("metrics.csv")).unwrap();
+    let mut lines = metrics.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let row: Vec<&str> = lines.last().unwrap().split(',').collect();
+    let col = |name: &str| {
+        let i = header.iter().position(|h| *h == name).unwrap();
+        row[i].parse::<f64>().ok()
+    };
+    assert_eq!(
+        col("success_rate"),
+        report["overall"]["success_rate"].as_f64()
     );
-    assert!(std::fs::read_to_string(run.join("env.toml"))
+    let per_episode: Vec<serde_json::Value> = std::fs::read_to_string(&episodes_out)
         .unwrap()
-        .contains("nav-stub"));
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(per_episode.len(), 3);
+    for key in ["mean_tip_force_n", "max_tip_force_n"] {
+        let mean = per_episode
+            .iter()
+            .map(|e| e["metrics"][key].as_f64().unwrap())
+            .sum::<f64>()
+            / 3.0;
+        let logged = col(&format!("{key}_mean")).unwrap();
+        assert!(mean > 0.0, "{key}: no contact force at all?");
+        assert!(
+            (mean - logged).abs() <= 1e-12 * mean,
+            "{key}: {logged} in metrics.csv, {mean} from eval --checkpoint"
+        );
+    }
+    // --checkpoint and --controller exclude each other
     let out = Command::new(exe)
         .args(["eval", "--checkpoint"])
         .arg(run.join("best"))
-        .args(["--episodes", "2", "--json"])
+        .args(["--controller", "expert"])
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    assert_eq!(report["overall"]["episodes"], 2);
-    assert!(report["cases"]["vasc01"]["success_rate"].as_f64().is_some());
+    assert!(!out.status.success());
     std::fs::remove_dir_all(&dir).unwrap();
 }
