@@ -69,6 +69,77 @@ fn train_resume_and_eval_a_tiny_run() {
         .output()
         .unwrap();
     assert!(!out.status.success());
+    let out = Command::new(exe)
+        .args(["eval", "--checkpoint"])
+        .arg(run.join("best"))
+        .args(["--episodes", "3", "--json"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(report["overall"]["episodes"], 3);
+    assert!(report["overall"]["success_rate"]
+        .as_f64()
+        .is_some_and(|s| (0.0..=1.0).contains(&s)));
+    // the navigation task's options do not apply to a toy run
+    let out = Command::new(exe)
+        .args(["eval", "--checkpoint"])
+        .arg(run.join("best"))
+        .args(["--cases", "vasc01"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn nav_run_on_the_mechanics_and_eval_of_its_checkpoint_agree() {
+    let dir = std::env::temp_dir().join(format!("endonav-train-nav-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let config = dir.join("tiny.toml");
+    std::fs::write(
+        &config,
+        "total_steps = 200\nn_envs = 2\nphase_steps = 50\nheatup_steps = 100\nupdates_per_step = 0.1\n\
+         lstm_units = 8\nhidden = [16]\nbatch_size = 4\nsequence_steps = 4\nburn_in_steps = 2\n\
+         eval_every_steps = 0\neval_episodes = 3\ncheckpoint_every_steps = 0\n",
+    )
+    .unwrap();
+    let run = dir.join("run");
+    let exe = env!("CARGO_BIN_EXE_endonav");
+    let out = Command::new(exe)
+        .args([
+            "train",
+            "--env",
+            "nav",
+            "--cases",
+            "vasc01",
+            "--targets",
+            "exp1",
+        ])
+        .arg("--config")
+        .arg(&config)
+        .arg("--out")
+        .arg(&run)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        stdout.contains("overall"),
+        "train ends with an evaluation table:\n{stdout}"
+    );
+    let env_toml = std::fs::read_to_string(run.join("env.toml")).unwrap();
+    assert!(env_toml.contains("kind = \"nav\""), "{env_toml}");
+    assert!(env_toml.contains("experiment1_eval"), "{env_toml}");
     let episodes_out = dir.join("episodes.jsonl");
     let out = Command::new(exe)
         .args(["eval", "--checkpoint"])
