@@ -42,8 +42,8 @@ pub struct EpisodeStats {
     pub success: bool,
     /// Procedure time in s (meaningful for successful episodes).
     pub procedure_time_s: Option<f64>,
-    /// Path ratio: remaining path length / initial path length, in [0, ∞) (meaningful for
-    /// unsuccessful episodes; 0 = reached).
+    /// Path ratio as the env defines it: 1 − final / initial path length to the target, the
+    /// fraction of the way covered (for unsuccessful episodes; `None` when successful).
     pub path_ratio: Option<f64>,
     /// Mean tip force over the episode in N.
     pub mean_tip_force_n: Option<f64>,
