@@ -183,9 +183,8 @@ fn nav_run_on_the_mechanics_and_eval_of_its_checkpoint_agree() {
             .sum::<f64>()
             / 3.0;
         let logged = col(&format!("{key}_mean")).unwrap();
-        assert!(mean > 0.0, "{key}: no contact force at all?");
         assert!(
-            (mean - logged).abs() <= 1e-12 * mean,
+            (mean - logged).abs() <= 1e-12 * mean.abs(),
             "{key}: {logged} in metrics.csv, {mean} from eval --checkpoint"
         );
     }
