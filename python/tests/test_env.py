@@ -1,0 +1,277 @@
+"""The endonav Gymnasium env: API conformance, determinism, errors, render, expert."""
+
+import json
+import math
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import endonav
+
+PLAIN = (bool, int, float, str, type(None))
+
+
+def test_import_registers_the_id():
+    assert endonav.ENV_ID == "endonav/CerebralMT-v0"
+    assert endonav.ENV_ID in gym.registry
+    assert endonav.BUILTIN_CASES[0] == "vasc01" and len(endonav.BUILTIN_CASES) == 12
+    assert len(endonav.observation_layout()) == endonav.OBS_LEN == 30
+
+
+def test_check_env_passes_without_warnings(make):
+    env = make(render_mode="rgb_array", render_width=200)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        check_env(env.unwrapped)
+    msgs = [str(w.message) for w in caught]
+    assert msgs == [], msgs
+
+
+def test_spaces_are_the_documented_boxes(make):
+    env = make()
+    o, a = env.observation_space, env.action_space
+    assert isinstance(o, gym.spaces.Box) and isinstance(a, gym.spaces.Box)
+    assert o.shape == (30,) and a.shape == (4,)
+    assert o.dtype == np.float32 and a.dtype == np.float32
+    assert np.all(o.low == -1) and np.all(o.high == 1)
+    assert np.all(a.low == -1) and np.all(a.high == 1)
+    obs, _ = env.reset(seed=3)
+    assert obs.dtype == np.float32 and obs.shape == (30,) and obs in o
+    # At reset the previous action (last four elements) is zero and the "previous" points
+    # equal the current ones.
+    assert np.all(obs[26:] == 0)
+    assert np.array_equal(obs[0:12], obs[12:24])
+
+
+def _rollout(env, seed, n):
+    rng = np.random.default_rng(1234)
+    obs, info = env.reset(seed=seed)
+    out = [(obs, None, info)]
+    for _ in range(n):
+        a = rng.uniform(-1, 1, 4).astype(np.float32)
+        obs, r, term, trunc, info = env.step(a)
+        out.append((obs, r, info))
+        if term or trunc:
+            obs, info = env.reset()
+            out.append((obs, None, info))
+    return out
+
+
+def test_same_seed_same_actions_same_observations(make):
+    a = _rollout(make(cases=["vasc01", "vasc02"]), 11, 80)
+    b = _rollout(make(cases=["vasc01", "vasc02"]), 11, 80)
+    assert len(a) == len(b)
+    for (oa, ra, ia), (ob, rb, ib) in zip(a, b):
+        assert oa.tobytes() == ob.tobytes()
+        assert ra == rb
+        assert json.dumps(ia, sort_keys=True) == json.dumps(ib, sort_keys=True)
+    # ... and the sequences do depend on the seed and move.
+    c = _rollout(make(cases=["vasc01", "vasc02"]), 12, 80)
+    assert any(x[0].tobytes() != y[0].tobytes() for x, y in zip(a, c))
+    assert a[0][0].tobytes() != a[20][0].tobytes()
+
+
+def test_unseeded_first_reset_uses_the_constructor_seed(make):
+    o1, i1 = make(seed=5).reset()
+    o2, i2 = make().reset(seed=5)
+    assert o1.tobytes() == o2.tobytes() and i1 == i2
+
+
+def test_info_holds_the_papers_metrics_as_plain_values(make):
+    env = make(max_steps=5)
+    _, info = env.reset(seed=0)
+    assert info["case"] == "vasc01" and info["side"] in ("left", "right")
+    assert 0 <= info["target_index"] < 10 and info["seed"] == 0
+    assert info["initial_path_length_mm"] > 20
+    for k in range(5):
+        obs, r, term, trunc, info = env.step(np.zeros(4, np.float32))
+        assert isinstance(r, float) and isinstance(term, bool) and isinstance(trunc, bool)
+        for key in ("success", "tip_force_n", "path_length_mm", "wrong_branch",
+                    "wrong_branch_entered", "truncation_reason", "distance_to_target_mm",
+                    "step", "sim_error"):
+            assert key in info, key
+        assert all(isinstance(v, PLAIN) for k2, v in info.items() if k2 != "episode_metrics")
+        assert info["step"] == k + 1 and info["tip_force_n"] >= 0.0
+    # Holding still for 5 steps: no progress, R1 = the step penalty only, time limit.
+    assert trunc and not term
+    assert info["truncation_reason"] == "max_steps"
+    assert r == pytest.approx(-0.005, abs=1e-6)
+    m = info["episode_metrics"]
+    assert m["success"] is False and m["steps"] == 5 and m["truncation"] == "max_steps"
+    assert m["episode_return"] == pytest.approx(5 * -0.005, abs=1e-5)
+    assert env.unwrapped.episode_metrics() == m
+
+
+def test_pushing_advances_and_changes_the_path_length(make):
+    env = make()
+    _, info0 = env.reset(seed=1)
+    for _ in range(6):
+        obs, r, term, trunc, info = env.step(np.array([1, 0, 1, 0], np.float32))
+    assert info["path_length_mm"] < info0["initial_path_length_mm"] - 5
+    # Previous action is echoed in the observation.
+    assert np.allclose(obs[26:], [1, 0, 1, 0])
+
+
+def test_bad_actions_raise_clear_errors(make):
+    env = make()
+    env.reset(seed=0)
+    with pytest.raises(endonav.EndonavError, match=r"shape \(4,\)"):
+        env.step(np.zeros(3))
+    with pytest.raises(endonav.EndonavError, match=r"shape \(4,\)"):
+        env.step(np.zeros((1, 4)))
+    with pytest.raises(endonav.EndonavError, match="not finite"):
+        env.step(np.array([0.0, math.nan, 0.0, 0.0]))
+    with pytest.raises(ValueError, match="not finite"):
+        env.step(np.array([0.0, 0.0, math.inf, 0.0]))
+    with pytest.raises(ValueError):
+        env.step(["a", "b", "c", "d"])
+    # The env is still usable after the errors; out-of-range elements are clipped.
+    obs, *_ = env.step(np.array([5.0, -5.0, 0.0, 0.0]))
+    assert np.allclose(obs[26:], [1, -1, 0, 0])
+
+
+def test_order_errors_raise():
+    env = endonav.CerebralMTEnv(cases=["vasc01"], max_steps=1)
+    with pytest.raises(RuntimeError, match="before reset"):
+        env.step(np.zeros(4))
+    with pytest.raises(RuntimeError):
+        env.expert_action()
+    env.reset(seed=0)
+    *_, trunc, _ = env.step(np.zeros(4))
+    assert trunc
+    with pytest.raises(RuntimeError, match="episode ended"):
+        env.step(np.zeros(4))
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"cases": ["vasc99"]}, "vasc99"),
+        ({"cases": []}, "at least one case"),
+        ({"reward": "R2"}, "learned reward model"),
+        ({"reward": "R6"}, "learned reward model"),
+        ({"reward": "R9"}, "R1"),
+        ({"side": "up"}, "side"),
+        ({"targets": [12]}, "out of range"),
+        ({"targets": "most"}, "targets"),
+        ({"max_steps": 0}, "max_steps"),
+        ({"params": {"max_stepz": 3}}, "max_stepz"),
+        ({"params": {"augmentation": {"height_range": [1.3, 0.7]}}}, "height_range"),
+        ({"render_mode": "human"}, "render_mode"),
+    ],
+)
+def test_bad_settings_raise(kwargs, match):
+    kwargs.setdefault("cases", ["vasc01"])
+    with pytest.raises(endonav.EndonavError, match=match):
+        endonav.CerebralMTEnv(**kwargs)
+
+
+def test_malformed_case_file_raises_naming_the_file(tmp_path):
+    bad = tmp_path / "broken_case.json"
+    bad.write_text('{"format_version": 1, "name": "x", "tree": {"branches": [}')
+    with pytest.raises(endonav.EndonavError, match="broken_case.json"):
+        endonav.CerebralMTEnv(cases=[str(bad)])
+    wrong = tmp_path / "wrong_case.json"
+    wrong.write_text('{"format_version": 1, "name": 3}')
+    with pytest.raises(endonav.EndonavError, match="wrong_case.json"):
+        endonav.CerebralMTEnv(cases=[str(wrong)])
+
+
+def test_settings_reach_the_rust_params():
+    env = endonav.CerebralMTEnv(cases="vasc03", side="left", reward="r4", augmentation=True,
+                                targets="experiment1_eval", max_episode_steps=50,
+                                force_threshold_n=0.5)
+    p = env.env_params()
+    assert p["cases"] == ["vasc03"] and p["sides"] == ["left"] and p["reward"] == "r4"
+    assert p["augmentation"]["enabled"] is True
+    assert p["augmentation"]["height_range"] == [0.7, 1.3]
+    assert p["targets"] == "experiment1_eval" and p["max_steps"] == 50
+    assert p["force_threshold_n"] == 0.5
+    assert "max_steps = 50" in env.env_params_toml()
+    for seed in range(6):
+        _, info = env.reset(seed=seed)
+        assert info["side"] == "left" and info["target_index"] % 2 == 1
+        assert info["height_scale"] != 1.0 and 0.7 <= info["height_scale"] <= 1.3
+
+
+def test_config_file_is_read_and_keywords_override_it(tmp_path):
+    cfg = tmp_path / "env.toml"
+    cfg.write_text('cases = ["vasc02"]\nmax_steps = 17\nreward = "r4"\n')
+    env = endonav.CerebralMTEnv(config=cfg, reward="R1")
+    p = env.env_params()
+    assert p["cases"] == ["vasc02"] and p["max_steps"] == 17 and p["reward"] == "r1"
+    cfg.write_text("max_stepz = 1\n")
+    with pytest.raises(endonav.EndonavError, match="max_stepz"):
+        endonav.CerebralMTEnv(config=cfg)
+
+
+def test_render_returns_an_rgb_view_that_follows_the_devices(make):
+    env = make(render_mode="rgb_array", render_width=320)
+    env.reset(seed=2)
+    f0 = env.render()
+    assert isinstance(f0, np.ndarray) and f0.dtype == np.uint8
+    assert f0.ndim == 3 and f0.shape[1] == 320 and f0.shape[2] == 3 and f0.shape[0] > 100
+    assert len(np.unique(f0.reshape(-1, 3), axis=0)) > 10  # a picture, not a blank
+    for _ in range(8):
+        env.step(np.array([1, 0, 1, 0], np.float32))
+    f1 = env.render()
+    assert f1.shape == f0.shape and np.any(f1 != f0)
+    # Without a render mode: Gymnasium's convention, a warning and None.
+    plain = make()
+    plain.reset(seed=0)
+    with pytest.warns(UserWarning, match="render_mode"):
+        assert plain.render() is None
+
+
+def _episode(env, seed, policy):
+    env.reset(seed=seed)
+    while True:
+        obs, r, term, trunc, info = env.step(policy(env))
+        if term or trunc:
+            return info
+
+
+def test_expert_reaches_targets_and_doing_nothing_does_not(make):
+    env = make()
+    expert = [_episode(env, s, endonav.expert_action) for s in range(3)]
+    idle = [_episode(env, s, lambda e: np.zeros(4, np.float32)) for s in range(3)]
+    ok = sum(i["success"] for i in expert)
+    assert ok >= 2, [i["episode_metrics"] for i in expert]
+    assert not any(i["success"] for i in idle)
+    for i in expert:
+        if i["success"]:
+            assert i["distance_to_target_mm"] <= 5.0
+            assert i["episode_metrics"]["procedure_time_s"] > 0
+
+
+def test_expert_action_is_stable_until_the_next_step(make):
+    env = make()
+    env.reset(seed=4)
+    a1 = endonav.expert_action(env)
+    a2 = endonav.expert_action(env)
+    assert a1.dtype == np.float32 and a1.shape == (4,) and np.array_equal(a1, a2)
+    assert a1 in env.action_space
+    with pytest.raises(TypeError):
+        endonav.expert_action(gym.make("CartPole-v1"))
+
+
+def test_envs_in_threads_match_sequential_runs(make):
+    import threading
+
+    seqs = [_rollout(make(), s, 30) for s in (1, 2)]
+    envs = [make(), make()]
+    res = [None, None]
+
+    def run(i):
+        res[i] = _rollout(envs[i], i + 1, 30)
+
+    ts = [threading.Thread(target=run, args=(i,)) for i in range(2)]
+    for t in ts:
+        t.start()
+    for t in ts:
+        t.join()
+    for seq, par in zip(seqs, res):
+        assert [o.tobytes() for o, _, _ in seq] == [o.tobytes() for o, _, _ in par]
