@@ -11,7 +11,8 @@
 //! reused while it imports its packages; delete it to start over. Environment variables:
 //! `ENDONAV_PYTHON` picks the interpreter (default `python3`); `ENDONAV_SKIP_PYTHON=1`
 //! skips this test (it then says so). Without a Python interpreter the test is skipped
-//! with a message; every other failure (no network for pip, a failing build or test) fails.
+//! with a message, unless `ENDONAV_REQUIRE_PYTHON=1` (CI sets it), when it fails; every
+//! other failure (no network for pip, a failing build or test) fails.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -57,6 +58,12 @@ fn python_package_builds_and_passes_pytest() -> Result<(), String> {
     }
     let python = std::env::var("ENDONAV_PYTHON").unwrap_or_else(|_| "python3".into());
     if Command::new(&python).arg("--version").output().is_err() {
+        if std::env::var("ENDONAV_REQUIRE_PYTHON").as_deref() == Ok("1") {
+            return Err(format!(
+                "no Python interpreter '{python}' and ENDONAV_REQUIRE_PYTHON=1: install \
+                 Python >= 3.9 with venv (Debian: python3 python3-venv)"
+            ));
+        }
         eprintln!(
             "SKIPPED: the Python package tests: no Python interpreter '{python}' \
              (install Python >= 3.9 with venv, or set ENDONAV_PYTHON)"
