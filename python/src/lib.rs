@@ -240,23 +240,48 @@ impl Core {
     }
 
     /// Rust-only speed reference: a fresh env with the same parameters takes `steps` steps
-    /// of uniform random actions (resetting when an episode ends) without leaving Rust,
-    /// with the GIL released. Returns (seconds, episodes ended).
-    #[pyo3(signature = (steps, seed=0))]
-    fn bench_rust(&self, py: Python<'_>, steps: usize, seed: u64) -> PyResult<(f64, usize)> {
+    /// without leaving Rust, with the GIL released, resetting when an episode ends (the
+    /// first reset with `seed`). `policy`: `"random"` (uniform actions, SAC's heat-up) or
+    /// `"expert"` (the scripted expert, so the devices get deployed). Returns (seconds,
+    /// episodes ended).
+    #[pyo3(signature = (steps, seed=0, policy="random"))]
+    fn bench_rust(
+        &self,
+        py: Python<'_>,
+        steps: usize,
+        seed: u64,
+        policy: &str,
+    ) -> PyResult<(f64, usize)> {
+        let use_expert = match policy {
+            "random" => false,
+            "expert" => true,
+            other => {
+                return Err(value_err(format!(
+                    "policy must be 'random' or 'expert', is '{other}'"
+                )))
+            }
+        };
         let p = self.env.params().clone();
         let cases = self.cases.clone();
         py.detach(|| {
             let mut e = make_env(&p, &cases)?;
             let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+            let mut expert = Expert::default();
             e.reset(Some(seed))?;
+            expert.reset(seed);
             let mut episodes = 0;
             let start = Instant::now();
             for _ in 0..steps {
-                let a: [f64; ACTION_LEN] = std::array::from_fn(|_| rng.random_range(-1.0..=1.0));
+                let a: [f64; ACTION_LEN] = if use_expert {
+                    let input = e.controller_input().ok_or(env::EnvError::NotReset)?;
+                    expert.act(&input)
+                } else {
+                    std::array::from_fn(|_| rng.random_range(-1.0..=1.0))
+                };
                 if e.step(&a)?.done() {
                     episodes += 1;
                     e.reset(None)?;
+                    expert.reset(seed + episodes as u64);
                 }
             }
             Ok((start.elapsed().as_secs_f64(), episodes))

@@ -275,3 +275,17 @@ def test_envs_in_threads_match_sequential_runs(make):
         t.join()
     for seq, par in zip(seqs, res):
         assert [o.tobytes() for o, _, _ in seq] == [o.tobytes() for o, _, _ in par]
+
+
+def test_bench_module_runs_and_reports_both_rates(capsys):
+    from endonav import bench
+
+    assert bench.main(["--steps", "20", "--threads", "2"]) == 0
+    assert bench.main(["--steps", "10", "--threads", "0", "--policy", "expert"]) == 0
+    out = capsys.readouterr().out
+    assert out.count("Rust only") == 2 and out.count("gym.make + env.step") == 2
+    assert out.count("Python overhead per step") == 2
+    assert "2 envs in 2 Python threads" in out
+    env = endonav.CerebralMTEnv(cases=["vasc01"])
+    with pytest.raises(endonav.EndonavError, match="policy"):
+        env._core.bench_rust(1, 0, "greedy")
