@@ -173,11 +173,22 @@ class CerebralMTEnv(gym.Env):
         """Start an episode: ``(obs, info)``. With ``seed``, the episode (case, side,
         target, initial rotations, scaling) is the seed's, bit for bit; without, the env's
         stream continues (the very first unseeded reset uses the constructor's ``seed``,
-        else one drawn from ``np_random``)."""
+        else one drawn from ``np_random``).
+
+        ``options={"episode": {...}}`` starts a given episode instead, for systematic
+        evaluation: ``case`` (a name from ``cases``) or ``case_index``, ``side``
+        (``"left"``/``"right"``), ``target_index`` (0–9), and optionally
+        ``catheter_rotation_rad``, ``guidewire_rotation_rad`` (default 0),
+        ``height_scale``, ``width_scale`` (default 1). The random stream is untouched."""
+        options = dict(options or {})
+        episode = options.pop("episode", None)
         if options:
             raise _endonav.EndonavError(
-                f"reset options are not used by this env; got {sorted(options)}")
+                f"unknown reset options {sorted(options)} (known: 'episode')")
         super().reset(seed=seed)
+        if episode is not None:
+            self._reset_once = True
+            return self._core.reset_to(json.dumps(self._episode_spec(episode)))
         rust_seed = seed
         if rust_seed is None and not self._reset_once:
             rust_seed = self._first_seed
@@ -185,6 +196,20 @@ class CerebralMTEnv(gym.Env):
                 rust_seed = int(self.np_random.integers(0, 2**63))
         self._reset_once = True
         return self._core.reset(None if rust_seed is None else int(rust_seed))
+
+    def _episode_spec(self, episode: dict) -> dict:
+        spec = {"catheter_rotation_rad": 0.0, "guidewire_rotation_rad": 0.0,
+                "height_scale": 1.0, "width_scale": 1.0}
+        episode = dict(episode)
+        if "case" in episode:
+            name = episode.pop("case")
+            cases = self._core.params()["cases"]
+            if name not in cases:
+                raise _endonav.EndonavError(
+                    f"episode case {name!r} is not among this env's cases {cases}")
+            spec["case_index"] = cases.index(name)
+        spec.update(episode)
+        return spec
 
     def step(self, action):
         """One control step: ``(obs, reward, terminated, truncated, info)``."""

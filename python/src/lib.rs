@@ -50,6 +50,24 @@ pub struct Core {
 }
 
 impl Core {
+    /// After a reset: restart the expert and the render trail, convert the results.
+    fn started<'py>(
+        &mut self,
+        py: Python<'py>,
+        seed: Option<u64>,
+        obs: &[f32],
+        info: &env::ResetInfo,
+    ) -> PyResult<Bound<'py, PyTuple>> {
+        self.expert
+            .reset(derive_seed(seed.unwrap_or(self.episodes), EXPERT_STREAM));
+        self.episodes += 1;
+        self.expert_cache = None;
+        self.trail = render::Trail::default();
+        self.record_tip();
+        let info = convert::reset_info(py, info)?;
+        PyTuple::new(py, [obs_array(py, obs).into_any(), info.into_any()])
+    }
+
     fn record_tip(&mut self) {
         if let Some(s) = self.env.snapshot() {
             self.trail.tips_mm.push(s.guidewire_tip_mm());
@@ -108,14 +126,19 @@ impl Core {
     fn reset<'py>(&mut self, py: Python<'py>, seed: Option<u64>) -> PyResult<Bound<'py, PyTuple>> {
         let env = &mut self.env;
         let (obs, info) = py.detach(|| env.reset(seed)).map_err(env_err)?;
-        self.expert
-            .reset(derive_seed(seed.unwrap_or(self.episodes), EXPERT_STREAM));
-        self.episodes += 1;
-        self.expert_cache = None;
-        self.trail = render::Trail::default();
-        self.record_tip();
-        let info = convert::reset_info(py, &info)?;
-        PyTuple::new(py, [obs_array(py, &obs).into_any(), info.into_any()])
+        self.started(py, seed, &obs, &info)
+    }
+
+    /// Start the episode given by `spec_json`, a JSON `EpisodeSpec` (case_index, side,
+    /// target_index, catheter_rotation_rad, guidewire_rotation_rad, height_scale,
+    /// width_scale), for systematic evaluation; the random stream is untouched. Returns
+    /// `(obs, info)` as `reset`.
+    fn reset_to<'py>(&mut self, py: Python<'py>, spec_json: &str) -> PyResult<Bound<'py, PyTuple>> {
+        let spec: env::EpisodeSpec = serde_json::from_str(spec_json)
+            .map_err(|e| value_err(format!("bad episode spec: {e}")))?;
+        let env = &mut self.env;
+        let (obs, info) = py.detach(|| env.reset_to(spec)).map_err(env_err)?;
+        self.started(py, None, &obs, &info)
     }
 
     /// One control step (1/7.5 s by default) with a normalised action: a float64 array of

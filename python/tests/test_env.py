@@ -289,3 +289,54 @@ def test_bench_module_runs_and_reports_both_rates(capsys):
     env = endonav.CerebralMTEnv(cases=["vasc01"])
     with pytest.raises(endonav.EndonavError, match="policy"):
         env._core.bench_rust(1, 0, "greedy")
+
+
+def test_reset_options_start_a_given_episode(make):
+    env = make(cases=["vasc01", "vasc02"])
+    _, info = env.reset(options={"episode": {"case": "vasc02", "side": "right",
+                                             "target_index": 3}})
+    assert info["case"] == "vasc02" and info["side"] == "right" and info["target_index"] == 3
+    assert info["catheter_rotation_rad"] == 0.0 and info["height_scale"] == 1.0
+    o1, _ = env.reset(options={"episode": {"case_index": 0, "side": "left", "target_index": 9,
+                                           "guidewire_rotation_rad": 1.0}})
+    o2, i2 = env.reset(options={"episode": {"case_index": 0, "side": "left", "target_index": 9,
+                                            "guidewire_rotation_rad": 1.0}})
+    assert o1.tobytes() == o2.tobytes() and i2["guidewire_rotation_rad"] == 1.0
+    with pytest.raises(endonav.EndonavError, match="vasc07"):
+        env.reset(options={"episode": {"case": "vasc07", "side": "left", "target_index": 0}})
+    with pytest.raises(endonav.EndonavError, match="episode spec"):
+        env.reset(options={"episode": {"case_index": 0, "side": "up", "target_index": 0}})
+    with pytest.raises(endonav.EndonavError, match="beyond"):
+        env.reset(options={"episode": {"case_index": 5, "side": "left", "target_index": 0}})
+    with pytest.raises(endonav.EndonavError, match="unknown reset options"):
+        env.reset(options={"spec": {}})
+
+
+def test_physics_runs_without_the_gil():
+    """While a worker thread is inside a long Rust loop, this thread keeps running Python
+    code. If the loop held the GIL, this thread would be stopped for the whole loop and
+    see the worker finish almost at once (measured: 8 ms of a 340 ms loop); with the GIL
+    released it spins through nearly all of it."""
+    import threading
+    import time
+
+    env = endonav.CerebralMTEnv(cases=["vasc01"])
+    env.reset(seed=0)
+    started = threading.Event()
+    result = []
+
+    def work():
+        started.set()
+        result.append(env._core.bench_rust(3000, 0, "random"))
+
+    t = threading.Thread(target=work)
+    t.start()
+    started.wait()
+    spins, t0 = 0, time.perf_counter()
+    while t.is_alive():
+        spins += 1
+    spun_s = time.perf_counter() - t0
+    t.join()
+    rust_s, _ = result[0]
+    assert rust_s > 0.05
+    assert spun_s > 0.5 * rust_s, (spun_s, rust_s, spins)
