@@ -262,6 +262,21 @@ impl Core {
         (s.low, s.high)
     }
 
+    /// One whole episode of the scripted expert run inside Rust (`env::run_episode`, as
+    /// `endonav eval` and `endonav demo record` do) on a fresh env with the same parameters,
+    /// drawn from `seed`, GIL released; returns its metrics dict. This env is untouched.
+    fn expert_episode<'py>(&self, py: Python<'py>, seed: u64) -> PyResult<Bound<'py, PyAny>> {
+        let p = self.env.params().clone();
+        let cases = self.cases.clone();
+        let log = py
+            .detach(|| {
+                let mut e = make_env(&p, &cases)?;
+                env::run_episode(&mut e, &mut Expert::default(), None, seed)
+            })
+            .map_err(env_err)?;
+        convert::episode_metrics(py, &log.metrics)
+    }
+
     /// Rust-only speed reference: a fresh env with the same parameters takes `steps` steps
     /// without leaving Rust, with the GIL released, resetting when an episode ends (the
     /// first reset with `seed`). `policy`: `"random"` (uniform actions, SAC's heat-up) or

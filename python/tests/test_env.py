@@ -340,3 +340,31 @@ def test_physics_runs_without_the_gil():
     rust_s, _ = result[0]
     assert rust_s > 0.05
     assert spun_s > 0.5 * rust_s, (spun_s, rust_s, spins)
+
+
+def test_python_expert_episode_equals_the_rust_one(make):
+    """Stepping through Python (numpy in and out, Gymnasium's wrappers) changes nothing:
+    the expert's episode driven from Python has the very metrics of the same episode run
+    entirely in Rust (env::run_episode, as `endonav eval` runs it)."""
+    env = make()
+    core = env.unwrapped._core
+    for seed in (0, 5):
+        env.reset(seed=seed)
+        while True:
+            # float64 as in Rust (endonav.expert_action rounds to the float32 action space).
+            *_, term, trunc, info = env.step(core.expert_action())
+            if term or trunc:
+                break
+        assert info["episode_metrics"] == core.expert_episode(seed)
+
+
+def test_vector_env_steps_several_envs(make):
+    envs = gym.make_vec(endonav.ENV_ID, num_envs=2, vectorization_mode="sync",
+                        cases=["vasc01"])
+    obs, infos = envs.reset(seed=[1, 2])
+    assert obs.shape == (2, 30) and obs.dtype == np.float32
+    assert obs[0].tobytes() != obs[1].tobytes()
+    for _ in range(3):
+        obs, r, term, trunc, infos = envs.step(envs.action_space.sample())
+    assert r.shape == (2,) and "tip_force_n" in infos
+    envs.close()
