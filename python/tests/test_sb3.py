@@ -17,6 +17,9 @@ if os.environ.get("ENDONAV_TEST_SB3") != "1":
                 allow_module_level=True)
 
 sb3 = pytest.importorskip("stable_baselines3")
+torch = pytest.importorskip("torch")
+# One torch thread: on a small shared machine two threads made the SAC run ~4× slower (326 s vs 75 s).
+torch.set_num_threads(1)
 
 import gymnasium as gym  # noqa: E402
 import numpy as np  # noqa: E402
