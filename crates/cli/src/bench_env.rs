@@ -8,7 +8,7 @@ use anyhow::{bail, Context, Result};
 use env::{CaseSet, EnvParams, VecEnv};
 use rand::{RngExt, SeedableRng};
 
-use crate::eval::make_env;
+use crate::eval::{make_controller, make_env};
 
 /// Arguments of `endonav bench env`.
 #[derive(clap::Args, Debug)]
@@ -28,10 +28,15 @@ pub struct EnvArgs {
     /// Seed for resets and the random actions.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// Who acts, comma-separated: `random` (SAC's heat-up: the devices stay near the
+    /// insertion point, few rod nodes) and `expert` (devices deployed towards the MCA, as
+    /// under a policy that navigates; the expert's own cost is included).
+    #[arg(long, value_delimiter = ',', default_value = "random,expert")]
+    pub controllers: Vec<String>,
 }
 
-/// Run `endonav bench env`: uniform random actions (SAC's heat-up policy), episodes reset
-/// automatically, steps/s counted over all environments.
+/// Run `endonav bench env`: per controller and thread count, steps/s over all environments
+/// (episodes reset automatically).
 pub fn run(a: EnvArgs) -> Result<ExitCode> {
     if a.envs == 0 || a.steps == 0 {
         bail!("--envs and --steps must be ≥ 1");
@@ -42,41 +47,68 @@ pub fn run(a: EnvArgs) -> Result<ExitCode> {
     }
     let cases = Arc::new(CaseSet::load(&params.cases).context("loading cases")?);
     println!(
-        "env steps/s: {} environments, {} vectorised steps, random actions, cases {}",
+        "env steps/s: {} environments, {} vectorised steps per controller and thread count, cases {}",
         a.envs,
         a.steps,
         params.cases.join(",")
     );
-    for &t in &a.threads {
-        let envs = (0..a.envs)
-            .map(|_| make_env(&params, &cases))
-            .collect::<Result<Vec<_>>>()?;
-        let mut v = VecEnv::new(envs, t)?;
-        v.reset(a.seed)?;
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(a.seed);
-        let mut sim_errors = 0;
-        let mut episodes = 0;
-        let start = Instant::now();
-        for _ in 0..a.steps {
-            let actions: Vec<[f64; 4]> = (0..a.envs)
-                .map(|_| std::array::from_fn(|_| rng.random_range(-1.0..=1.0)))
-                .collect();
-            for s in v.step(&actions)? {
-                if let Some((m, _)) = &s.ended {
-                    episodes += 1;
-                    if m.truncation == Some(env::TruncationReason::SimError) {
-                        sim_errors += 1;
+    for name in &a.controllers {
+        make_controller(name)?;
+    }
+    for name in &a.controllers {
+        for &t in &a.threads {
+            let envs = (0..a.envs)
+                .map(|_| make_env(&params, &cases))
+                .collect::<Result<Vec<_>>>()?;
+            let mut v = VecEnv::new(envs, t)?;
+            v.reset(a.seed)?;
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(a.seed);
+            let mut ctrls = (0..a.envs)
+                .map(|k| {
+                    let mut c = make_controller(name)?;
+                    c.reset(env::derive_seed(a.seed, k as u64));
+                    Ok(c)
+                })
+                .collect::<Result<Vec<_>>>()?;
+            let mut sim_errors = 0;
+            let mut episodes = 0;
+            let start = Instant::now();
+            for _ in 0..a.steps {
+                let actions: Vec<[f64; 4]> = if name == "random" {
+                    (0..a.envs)
+                        .map(|_| std::array::from_fn(|_| rng.random_range(-1.0..=1.0)))
+                        .collect()
+                } else {
+                    v.envs()
+                        .iter()
+                        .zip(ctrls.iter_mut())
+                        .map(|(e, c)| {
+                            e.controller_input()
+                                .map(|input| c.act(&input))
+                                .context("environment not reset")
+                        })
+                        .collect::<Result<_>>()?
+                };
+                for (k, s) in v.step(&actions)?.iter().enumerate() {
+                    if s.ended.is_some() {
+                        ctrls[k].reset(env::derive_seed(a.seed, (episodes + a.envs) as u64));
+                    }
+                    if let Some((m, _)) = &s.ended {
+                        episodes += 1;
+                        if m.truncation == Some(env::TruncationReason::SimError) {
+                            sim_errors += 1;
+                        }
                     }
                 }
             }
-        }
-        let secs = start.elapsed().as_secs_f64();
-        let n = (a.envs * a.steps) as f64;
-        println!(
-            "  threads {t}: {:.0} steps/s ({:.3} ms/step; {episodes} episodes ended, {sim_errors} by simulator errors)",
+            let secs = start.elapsed().as_secs_f64();
+            let n = (a.envs * a.steps) as f64;
+            println!(
+            "  {name:>6}, threads {t}: {:.0} steps/s ({:.3} ms/step; {episodes} episodes ended, {sim_errors} by simulator errors)",
             n / secs,
             1e3 * secs / n
         );
+        }
     }
     Ok(ExitCode::SUCCESS)
 }
