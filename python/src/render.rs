@@ -103,8 +103,8 @@ pub fn frame(
         fmax,
         1.5 * k,
     );
-    // The devices as the fluoroscope shows them: the whole guidewire, the catheter's
-    // distal tracked segment and its tip marker.
+    // The devices as the fluoroscope shows them: both whole devices (the catheter's tracked
+    // segment where the simulator gives no shape) and tip markers.
     let wire = Rgb::new(0.08, 0.08, 0.08);
     let shape = &snap.guidewire_shape_mm;
     draw_polyline_mm(
@@ -116,7 +116,12 @@ pub fn frame(
     );
     let cath = Rgb::new(0.1, 0.25, 0.75);
     let ct = &snap.catheter.tracking_mm;
-    draw_polyline_mm(&mut canvas, &panel, ct, &[cath; 3], 3.5 * k);
+    let cs: &[DVec3] = if snap.catheter_shape_mm.len() >= 2 {
+        &snap.catheter_shape_mm
+    } else {
+        ct
+    };
+    draw_polyline_mm(&mut canvas, &panel, cs, &vec![cath; cs.len()], 3.5 * k);
     canvas.disc(panel.to_px(ct[0]), 3.0 * k, cath);
     canvas.disc(panel.to_px(snap.guidewire_tip_mm()), 2.5 * k, wire);
 

@@ -219,6 +219,7 @@ mod tests {
             tip_force_n: 0.0,
             tip_force_max_n: 0.0,
             guidewire_shape_mm: Vec::new(),
+            catheter_shape_mm: Vec::new(),
         }
     }
 

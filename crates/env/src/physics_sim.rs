@@ -50,9 +50,15 @@ impl PhysicsSim {
             rotation_rad: sim.rotation_rad(d),
         };
         let f = sim.tip_force_n().length();
-        let shape = match out {
-            Some(o) => o.guidewire_nodes_mm.iter().rev().copied().collect(),
-            None => vec![sim.tip_mm(D::Guidewire)],
+        let (shape, cath_shape) = match out {
+            Some(o) => (
+                o.guidewire_nodes_mm.iter().rev().copied().collect(),
+                o.catheter_nodes_mm.iter().rev().copied().collect(),
+            ),
+            None => (
+                vec![sim.tip_mm(D::Guidewire)],
+                vec![sim.tip_mm(D::Catheter)],
+            ),
         };
         SimSnapshot {
             catheter: dev(D::Catheter),
@@ -60,6 +66,7 @@ impl PhysicsSim {
             tip_force_n: f,
             tip_force_max_n: out.map_or(f, |o| o.tip_force_max_n).max(f),
             guidewire_shape_mm: shape,
+            catheter_shape_mm: cath_shape,
         }
     }
 }

@@ -62,6 +62,10 @@ pub struct SimSnapshot {
     /// Guidewire centerline nodes from the tip proximally, mm (privileged: for the scripted
     /// expert and pictures, never in observations). May be empty.
     pub guidewire_shape_mm: Vec<DVec3>,
+    /// Catheter centerline nodes from the tip proximally, mm (privileged, as above: for
+    /// pictures). May be empty.
+    #[serde(default)]
+    pub catheter_shape_mm: Vec<DVec3>,
 }
 
 impl SimSnapshot {

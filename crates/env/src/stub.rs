@@ -100,12 +100,14 @@ impl StubSim {
 
     fn snapshot(&self, tip_force_n: f64, tip_force_max_n: f64) -> SimSnapshot {
         let guidewire = self.device(1);
+        let catheter = self.device(0);
         SimSnapshot {
-            catheter: self.device(0),
+            catheter,
             guidewire,
             tip_force_n,
             tip_force_max_n,
             guidewire_shape_mm: guidewire.tracking_mm.to_vec(),
+            catheter_shape_mm: catheter.tracking_mm.to_vec(),
         }
     }
 }
