@@ -29,7 +29,7 @@ pub enum AgentError {
     Shape(String),
     /// The environment failed in `reset` or `step`.
     #[error("environment: {0}")]
-    Env(#[source] crate::env::EnvError),
+    Env(#[source] crate::task::EnvError),
     /// Training was stopped by the caller (Ctrl-C); a checkpoint was written.
     #[error("interrupted")]
     Interrupted,

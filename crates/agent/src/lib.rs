@@ -6,25 +6,29 @@
 //! - [`Learner`]: networks, optimisers and one SAC update on replayed sequences.
 //! - [`Replay`]: whole episodes, sampled as sequences with burn-in.
 //! - [`PolicySnapshot`]: the policy as plain arrays for acting and evaluation.
+//! - [`PolicyController`]: a policy as an `env::Controller` (evaluation with the env's metrics).
 #![warn(missing_docs)]
 
 mod checkpoint;
 mod config;
-mod env;
+mod controller;
 mod error;
 mod lstm_cpu;
+mod nav;
 mod nets;
 mod policy;
 mod replay;
 mod sac;
+mod task;
 mod toy;
 mod train;
 
 pub use checkpoint::{Bundle, RngState};
 pub use config::{Compute, SacConfig};
-pub use env::{EnvError, Environment, EpisodeStats, Step};
+pub use controller::PolicyController;
 pub use error::AgentError;
 pub use lstm_cpu::{exp_approx, sigmoid_approx, tanh_approx, LstmGrads, LstmTape, LstmWeights};
+pub use nav::NavEnv;
 pub use nets::{Actor, Critic, Critics, Lstm, Mlp, NetSizes, LOG_STD_MAX, LOG_STD_MIN};
 pub use policy::{LstmState, PolicySnapshot};
 pub use replay::{Episode, Replay, SequenceBatch, Windows};
@@ -33,6 +37,7 @@ pub use sac::{
     squashed_gaussian, stream_rng, td_target, tensor, Learner, ScalarAdam, UpdateStats,
     STREAM_ACT_BASE, STREAM_EPISODES_BASE, STREAM_INIT, STREAM_LEARN,
 };
+pub use task::{EnvError, Environment, EpisodeStats, Step};
 pub use toy::{PointReach, PointReachParams};
 pub use train::{
     evaluate, load_policy, save_policy, EnvRole, EvalSummary, Finished, MeanSd, Outcome, Progress,

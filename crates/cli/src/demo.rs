@@ -72,7 +72,7 @@ fn record(a: RecordArgs) -> Result<ExitCode> {
     if a.per_case == 0 {
         bail!("--per-case must be ≥ 1");
     }
-    let mut params = env_params(a.config.as_ref(), &a.cases, None)?;
+    let mut params = env_params(a.config.as_ref(), &a.cases, None, None)?;
     if a.cases.is_empty() && a.config.is_none() {
         params.cases = anatomy::BUILTIN_NAMES[..10]
             .iter()

@@ -1,4 +1,8 @@
 //! `endonav eval`: run controllers on the navigation task and report the paper's metrics.
+//!
+//! A controller is a scripted one (`--controller expert|random|push`) or the deterministic
+//! policy of a training checkpoint (`--checkpoint DIR`, [`agent::PolicyController`]); both
+//! go through the same episodes, metrics and report.
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -21,6 +25,12 @@ pub struct Args {
     /// Controller to evaluate: `expert`, `random` or `push`.
     #[arg(long, default_value = "expert")]
     pub controller: String,
+    /// Evaluate the deterministic policy of a training checkpoint instead (a run's `best/`
+    /// or `checkpoint/`, or the run folder). Defaults then come from the run: its evaluation
+    /// cases and targets, and its `eval_seed` as `--seed`, so that `--episodes` equal to the
+    /// run's `eval_episodes` per case repeats its evaluations exactly.
+    #[arg(long, conflicts_with = "controller")]
+    pub checkpoint: Option<PathBuf>,
     /// Also run the random and push-only baselines on the same episodes.
     #[arg(long)]
     pub baselines: bool,
@@ -36,9 +46,10 @@ pub struct Args {
     /// Target subset: `all`, `exp1-train` or `exp1-eval`.
     #[arg(long)]
     pub targets: Option<String>,
-    /// Base seed (initial rotations and controller randomness).
-    #[arg(long, default_value_t = 0)]
-    pub seed: u64,
+    /// Base seed (initial rotations and controller randomness). Default: 0, or the run's
+    /// `eval_seed` with `--checkpoint`.
+    #[arg(long)]
+    pub seed: Option<u64>,
     /// Worker threads (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
@@ -53,23 +64,26 @@ pub struct Args {
     pub episodes_out: Option<PathBuf>,
 }
 
-/// Task parameters from `--config`, `--cases` and `--targets`.
+/// Task parameters from `--config`, `--cases` and `--targets`; `run` (a checkpoint's
+/// evaluation task) replaces the defaults when there is no `--config`.
 pub fn env_params(
     config: Option<&PathBuf>,
     cases: &[String],
     targets: Option<&str>,
+    run: Option<&EnvParams>,
 ) -> Result<EnvParams> {
-    let mut p = match config {
-        Some(path) => {
+    let mut p = match (config, run) {
+        (Some(path), _) => {
             let text = std::fs::read_to_string(path)
                 .with_context(|| format!("reading {}", path.display()))?;
             EnvParams::from_toml(&text).with_context(|| format!("in {}", path.display()))?
         }
-        None => EnvParams::default(),
+        (None, Some(run)) => run.clone(),
+        (None, None) => EnvParams::default(),
     };
     if !cases.is_empty() {
         p.cases = cases.to_vec();
-    } else if config.is_none() {
+    } else if config.is_none() && run.is_none() {
         p.cases = anatomy::BUILTIN_NAMES
             .iter()
             .map(|s| s.to_string())
@@ -85,6 +99,32 @@ pub fn env_params(
     }
     p.validate()?;
     Ok(p)
+}
+
+/// What chooses the actions: a scripted controller by name, or a trained policy.
+pub enum Source {
+    /// `expert`, `random` or `push`.
+    Named(String),
+    /// A checkpoint's policy, reported as `sac`.
+    Policy(agent::PolicySnapshot),
+}
+
+impl Source {
+    /// The name in reports.
+    pub fn name(&self) -> &str {
+        match self {
+            Source::Named(n) => n,
+            Source::Policy(_) => "sac",
+        }
+    }
+
+    /// A fresh controller for one episode.
+    pub fn make(&self) -> Result<Box<dyn Controller>> {
+        match self {
+            Source::Named(n) => make_controller(n),
+            Source::Policy(p) => Ok(Box::new(agent::PolicyController::new(p.clone(), "sac")?)),
+        }
+    }
 }
 
 /// A controller by name.
@@ -150,16 +190,16 @@ pub fn episode_seed(seed: u64, case: &str, k: usize) -> u64 {
     derive_seed(derive_seed(seed, name), k as u64)
 }
 
-/// Run `episodes` episodes per case with the controller `name`, in parallel.
+/// Run `episodes` episodes per case with the controller of `source`, in parallel.
 pub fn run_controller(
-    name: &str,
+    source: &Source,
     params: &EnvParams,
     cases: &Arc<CaseSet>,
     episodes: usize,
     seed: u64,
     keep_logs: bool,
 ) -> Result<Vec<(usize, EpisodeMetrics, Option<EpisodeLog>)>> {
-    make_controller(name)?;
+    source.make()?;
     let jobs: Vec<(usize, usize)> = (0..cases.len())
         .flat_map(|c| (0..episodes).map(move |k| (c, k)))
         .collect();
@@ -168,7 +208,7 @@ pub fn run_controller(
             let ep_seed = episode_seed(seed, &cases.get(c).expect("index in range").case.name, k);
             let spec = episode_spec(params, cases, c, k, ep_seed)?;
             let mut env = make_env(params, cases)?;
-            let mut ctrl = make_controller(name)?;
+            let mut ctrl = source.make()?;
             let log = run_episode(&mut env, ctrl.as_mut(), Some(spec), ep_seed)?;
             Ok((c, log.metrics.clone(), keep_logs.then_some(log)))
         })
@@ -238,31 +278,67 @@ fn print_table(r: &Report) {
 
 /// Run `endonav eval`.
 pub fn run(args: Args) -> Result<ExitCode> {
-    let params = env_params(args.config.as_ref(), &args.cases, args.targets.as_deref())?;
     if args.episodes == 0 {
         bail!("--episodes must be ≥ 1");
     }
+    let (main_source, run_params, seed) = match &args.checkpoint {
+        Some(dir) => {
+            let spec = crate::train::EnvSpec::load_near(dir)?;
+            if spec.is_toy() {
+                if !args.cases.is_empty() || args.config.is_some() || args.targets.is_some() {
+                    bail!("--cases, --config and --targets apply to the navigation task; {} is a toy-task run", dir.display());
+                }
+                crate::train::eval_toy(
+                    dir,
+                    args.episodes,
+                    args.seed,
+                    args.render.as_deref(),
+                    args.json,
+                )?;
+                return Ok(ExitCode::SUCCESS);
+            }
+            let (config, policy) = agent::load_policy(dir)?;
+            let (_, eval_params) = spec.nav_params()?;
+            (
+                Source::Policy(policy),
+                Some(eval_params),
+                args.seed.unwrap_or(config.eval_seed),
+            )
+        }
+        None => (
+            Source::Named(args.controller.clone()),
+            None,
+            args.seed.unwrap_or(0),
+        ),
+    };
+    let params = env_params(
+        args.config.as_ref(),
+        &args.cases,
+        args.targets.as_deref(),
+        run_params.as_ref(),
+    )?;
     let cases = Arc::new(CaseSet::load(&params.cases).context("loading cases")?);
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(args.threads.unwrap_or(0))
         .build()?;
-    let mut names = vec![args.controller.clone()];
+    let mut sources = vec![main_source];
     if args.baselines {
         for b in ["random", "push"] {
-            if !names.iter().any(|n| n == b) {
-                names.push(b.to_string());
+            if !sources.iter().any(|s| s.name() == b) {
+                sources.push(Source::Named(b.to_string()));
             }
         }
     }
     let mut reports = Vec::new();
-    for name in &names {
+    for source in &sources {
+        let name = source.name();
         let runs = pool.install(|| {
             run_controller(
-                name,
+                source,
                 &params,
                 &cases,
                 args.episodes,
-                args.seed,
+                seed,
                 args.render.is_some(),
             )
         })?;
@@ -295,11 +371,8 @@ pub fn run(args: Args) -> Result<ExitCode> {
                 .open(path)
                 .with_context(|| format!("opening {}", path.display()))?;
             for (i, (c, m, _)) in runs.iter().enumerate() {
-                let ep_seed = episode_seed(
-                    args.seed,
-                    &cases.get(*c).unwrap().case.name,
-                    i % args.episodes,
-                );
+                let ep_seed =
+                    episode_seed(seed, &cases.get(*c).unwrap().case.name, i % args.episodes);
                 let spec = episode_spec(&params, &cases, *c, i % args.episodes, ep_seed)?;
                 let line = serde_json::json!({
                     "controller": name,
@@ -323,7 +396,10 @@ pub fn run(args: Args) -> Result<ExitCode> {
             main["baselines"] = serde_json::to_value(base)?;
         }
         main["episodes_per_case"] = args.episodes.into();
-        main["seed"] = args.seed.into();
+        main["seed"] = seed.into();
+        if let Some(dir) = &args.checkpoint {
+            main["checkpoint"] = serde_json::to_value(dir)?;
+        }
         main["env"] = serde_json::to_value(&params)?;
         println!("{}", serde_json::to_string_pretty(&main)?);
     } else {
@@ -333,4 +409,21 @@ pub fn run(args: Args) -> Result<ExitCode> {
         }
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// The closing table of `endonav train`: the checkpoint's policy on its run's evaluation
+/// episodes (as `endonav eval --checkpoint DIR` with the run's `eval_episodes`).
+pub fn print_checkpoint_table(dir: &std::path::Path) -> Result<()> {
+    let spec = crate::train::EnvSpec::load_near(dir)?;
+    let (config, policy) = agent::load_policy(dir)?;
+    if spec.is_toy() {
+        return crate::train::eval_toy(dir, config.eval_episodes, None, None, false);
+    }
+    let (_, params) = spec.nav_params()?;
+    let cases = Arc::new(CaseSet::load(&params.cases).context("loading cases")?);
+    let per_case = config.eval_episodes.div_ceil(cases.len().max(1)).max(1);
+    let source = Source::Policy(policy);
+    let runs = run_controller(&source, &params, &cases, per_case, config.eval_seed, false)?;
+    print_table(&report(source.name(), &cases, &runs));
+    Ok(())
 }

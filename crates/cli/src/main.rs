@@ -7,10 +7,13 @@ use clap::{Parser, Subcommand};
 mod anatomy;
 mod bench;
 mod bench_env;
+mod bench_learn;
 mod common;
+mod curve;
 mod demo;
 mod eval;
 mod simulate;
+mod train;
 
 /// endonav: train and evaluate agents that steer a micro-catheter and micro-guidewire
 /// from the internal carotid artery to the middle cerebral artery.
@@ -29,23 +32,41 @@ enum Command {
     /// Run the device simulator on a case with scripted actions (or a pilot); write
     /// fluoroscopy-like frames and a GIF.
     Simulate(simulate::Args),
-    /// Benchmarks (device simulator speed).
-    #[command(subcommand)]
-    Bench(bench::BenchCmd),
-    /// Evaluate a controller (expert, random, push) on the navigation task: the paper's metrics.
+    /// Train a Soft Actor-Critic agent (navigation task on the device mechanics, or the toy
+    /// task); progress bar, evaluations, checkpoints, --resume.
+    Train(train::TrainArgs),
+    /// Evaluate a controller (expert, random, push) or a trained checkpoint on the navigation
+    /// task: the paper's metrics.
     Eval(eval::Args),
     /// Demonstrations: record with a controller, summarise a set.
     #[command(subcommand)]
     Demo(demo::DemoCmd),
+    /// Benchmarks (figures for BENCHMARKS.md).
+    #[command(subcommand)]
+    Bench(BenchCmd),
+}
+
+/// `endonav bench ...`: the simulator's benchmarks (bench.rs) and the learner's (bench_learn.rs).
+#[derive(Subcommand, Debug)]
+enum BenchCmd {
+    #[command(flatten)]
+    Sim(bench::BenchCmd),
+    /// Gradient updates per second of the learner for the presets.
+    Learn(bench_learn::LearnArgs),
+    /// End-to-end exploration steps per second while training (worker and learner busy).
+    Train(bench_learn::TrainArgs),
 }
 
 fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     match cli.command {
         Command::Anatomy(cmd) => anatomy::run(cmd),
         Command::Simulate(args) => simulate::run(args),
-        Command::Bench(cmd) => bench::run(cmd),
+        Command::Train(args) => train::run_train(args),
         Command::Eval(args) => eval::run(args),
         Command::Demo(cmd) => demo::run(cmd),
+        Command::Bench(BenchCmd::Sim(cmd)) => bench::run(cmd),
+        Command::Bench(BenchCmd::Learn(args)) => bench_learn::run_learn(args),
+        Command::Bench(BenchCmd::Train(args)) => bench_learn::run_train(args),
     }
 }
 

@@ -1,0 +1,200 @@
+//! Smoke tests of `endonav train` / `train --resume` / `eval --checkpoint` on runs of a few
+//! hundred steps (toy task; navigation task on the device mechanics): the run folder gets its
+//! files, evaluation reads the best checkpoint, and on the navigation task `endonav eval
+//! --checkpoint` repeats the run's own evaluation exactly (same episodes, same numbers).
+
+use std::process::Command;
+
+#[test]
+fn train_resume_and_eval_a_tiny_run() {
+    let dir = std::env::temp_dir().join(format!("endonav-train-smoke-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let config = dir.join("tiny.toml");
+    std::fs::write(
+        &config,
+        "total_steps = 240\nn_envs = 2\nphase_steps = 40\nheatup_steps = 80\nupdates_per_step = 0.25\n\
+         lstm_units = 8\nhidden = [16]\nbatch_size = 4\nsequence_steps = 4\nburn_in_steps = 2\n\
+         eval_every_steps = 120\neval_episodes = 4\ncheckpoint_every_steps = 120\n",
+    )
+    .unwrap();
+    let run = dir.join("run");
+    let exe = env!("CARGO_BIN_EXE_endonav");
+    let out = Command::new(exe)
+        .args(["train", "--env", "toy", "--config"])
+        .arg(&config)
+        .arg("--out")
+        .arg(&run)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for f in [
+        "config.toml",
+        "metrics.csv",
+        "progress.csv",
+        "learning_curve.png",
+        "checkpoint/checkpoint.bin",
+        "best/checkpoint.bin",
+    ] {
+        assert!(run.join(f).exists(), "{f} missing");
+    }
+    let metrics = std::fs::read_to_string(run.join("metrics.csv")).unwrap();
+    assert_eq!(
+        metrics.lines().count(),
+        3,
+        "header + evaluations at 120 and 240:\n{metrics}"
+    );
+    // a finished run resumes to an immediate finish
+    let out = Command::new(exe)
+        .arg("train")
+        .arg("--resume")
+        .arg(&run)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    // refusing to overwrite without --force
+    let out = Command::new(exe)
+        .args(["train", "--config"])
+        .arg(&config)
+        .arg("--out")
+        .arg(&run)
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let out = Command::new(exe)
+        .args(["eval", "--checkpoint"])
+        .arg(run.join("best"))
+        .args(["--episodes", "3", "--json"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(report["overall"]["episodes"], 3);
+    assert!(report["overall"]["success_rate"]
+        .as_f64()
+        .is_some_and(|s| (0.0..=1.0).contains(&s)));
+    // the navigation task's options do not apply to a toy run
+    let out = Command::new(exe)
+        .args(["eval", "--checkpoint"])
+        .arg(run.join("best"))
+        .args(["--cases", "vasc01"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn nav_run_on_the_mechanics_and_eval_of_its_checkpoint_agree() {
+    let dir = std::env::temp_dir().join(format!("endonav-train-nav-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let config = dir.join("tiny.toml");
+    std::fs::write(
+        &config,
+        "total_steps = 200\nn_envs = 2\nphase_steps = 50\nheatup_steps = 100\nupdates_per_step = 0.1\n\
+         lstm_units = 8\nhidden = [16]\nbatch_size = 4\nsequence_steps = 4\nburn_in_steps = 2\n\
+         eval_every_steps = 0\neval_episodes = 3\ncheckpoint_every_steps = 0\n",
+    )
+    .unwrap();
+    let run = dir.join("run");
+    let exe = env!("CARGO_BIN_EXE_endonav");
+    let out = Command::new(exe)
+        .args([
+            "train",
+            "--env",
+            "nav",
+            "--cases",
+            "vasc01",
+            "--targets",
+            "exp1",
+        ])
+        .arg("--config")
+        .arg(&config)
+        .arg("--out")
+        .arg(&run)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        stdout.contains("overall"),
+        "train ends with an evaluation table:\n{stdout}"
+    );
+    let env_toml = std::fs::read_to_string(run.join("env.toml")).unwrap();
+    assert!(env_toml.contains("kind = \"nav\""), "{env_toml}");
+    assert!(env_toml.contains("experiment1_eval"), "{env_toml}");
+    let episodes_out = dir.join("episodes.jsonl");
+    let out = Command::new(exe)
+        .args(["eval", "--checkpoint"])
+        .arg(run.join("best"))
+        .args(["--episodes", "3", "--json", "--episodes-out"])
+        .arg(&episodes_out)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(report["controller"], "sac");
+    assert_eq!(report["overall"]["episodes"], 3);
+    assert_eq!(report["per_case"]["vasc01"]["episodes"], 3);
+    // The run's own (final) evaluation ran the same three episodes: the same numbers.
+    let metrics = std::fs::read_to_string(run.join("metrics.csv")).unwrap();
+    let mut lines = metrics.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let row: Vec<&str> = lines.last().unwrap().split(',').collect();
+    let col = |name: &str| {
+        let i = header.iter().position(|h| *h == name).unwrap();
+        row[i].parse::<f64>().ok()
+    };
+    assert_eq!(
+        col("success_rate"),
+        report["overall"]["success_rate"].as_f64()
+    );
+    let per_episode: Vec<serde_json::Value> = std::fs::read_to_string(&episodes_out)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(per_episode.len(), 3);
+    for key in ["mean_tip_force_n", "max_tip_force_n"] {
+        let mean = per_episode
+            .iter()
+            .map(|e| e["metrics"][key].as_f64().unwrap())
+            .sum::<f64>()
+            / 3.0;
+        let logged = col(&format!("{key}_mean")).unwrap();
+        assert!(
+            (mean - logged).abs() <= 1e-12 * mean.abs(),
+            "{key}: {logged} in metrics.csv, {mean} from eval --checkpoint"
+        );
+    }
+    // --checkpoint and --controller exclude each other
+    let out = Command::new(exe)
+        .args(["eval", "--checkpoint"])
+        .arg(run.join("best"))
+        .args(["--controller", "expert"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
