@@ -6,7 +6,6 @@ use std::time::Instant;
 
 use anyhow::{bail, Context, Result};
 use env::{CaseSet, EnvParams, VecEnv};
-use rand::{RngExt, SeedableRng};
 
 use crate::eval::{make_controller, make_env};
 
@@ -25,12 +24,12 @@ pub struct EnvArgs {
     /// Cases, comma-separated. Default: vasc01…vasc10.
     #[arg(long, value_delimiter = ',')]
     pub cases: Vec<String>,
-    /// Seed for resets and the random actions.
+    /// Seed for resets and the controllers.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
     /// Who acts, comma-separated: `random` (SAC's heat-up: the devices stay near the
     /// insertion point, few rod nodes) and `expert` (devices deployed towards the MCA, as
-    /// under a policy that navigates; the expert's own cost is included).
+    /// under a policy that navigates; the expert's own cost is included), or `push`.
     #[arg(long, value_delimiter = ',', default_value = "random,expert")]
     pub controllers: Vec<String>,
 }
@@ -62,7 +61,6 @@ pub fn run(a: EnvArgs) -> Result<ExitCode> {
                 .collect::<Result<Vec<_>>>()?;
             let mut v = VecEnv::new(envs, t)?;
             v.reset(a.seed)?;
-            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(a.seed);
             let mut ctrls = (0..a.envs)
                 .map(|k| {
                     let mut c = make_controller(name)?;
@@ -74,30 +72,24 @@ pub fn run(a: EnvArgs) -> Result<ExitCode> {
             let mut episodes = 0;
             let start = Instant::now();
             for _ in 0..a.steps {
-                let actions: Vec<[f64; 4]> = if name == "random" {
-                    (0..a.envs)
-                        .map(|_| std::array::from_fn(|_| rng.random_range(-1.0..=1.0)))
-                        .collect()
-                } else {
-                    v.envs()
-                        .iter()
-                        .zip(ctrls.iter_mut())
-                        .map(|(e, c)| {
-                            e.controller_input()
-                                .map(|input| c.act(&input))
-                                .context("environment not reset")
-                        })
-                        .collect::<Result<_>>()?
-                };
+                let actions = v
+                    .envs()
+                    .iter()
+                    .zip(ctrls.iter_mut())
+                    .map(|(e, c)| {
+                        e.controller_input()
+                            .map(|input| c.act(&input))
+                            .context("environment not reset")
+                    })
+                    .collect::<Result<Vec<_>>>()?;
                 for (k, s) in v.step(&actions)?.iter().enumerate() {
-                    if s.ended.is_some() {
-                        ctrls[k].reset(env::derive_seed(a.seed, (episodes + a.envs) as u64));
-                    }
                     if let Some((m, _)) = &s.ended {
                         episodes += 1;
                         if m.truncation == Some(env::TruncationReason::SimError) {
                             sim_errors += 1;
                         }
+                        // A fresh seed per episode, distinct from the first `envs` ones.
+                        ctrls[k].reset(env::derive_seed(a.seed, (a.envs + episodes) as u64));
                     }
                 }
             }
