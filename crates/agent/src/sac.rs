@@ -679,10 +679,19 @@ mod tests {
         }
     }
 
-    fn tiny_replay(rng: &mut ChaCha8Rng, od: usize, ad: usize) -> Replay {
-        let mut replay = Replay::new(od, ad, 10);
-        for e in 0..4 {
-            let n = 3 + 2 * e;
+    /// A replay of `episodes` random episodes, episode `e` of `len(e)` steps, every
+    /// `terminated_every`-th one terminated.
+    fn random_replay(
+        rng: &mut ChaCha8Rng,
+        (od, ad): (usize, usize),
+        capacity: usize,
+        episodes: usize,
+        len: impl Fn(usize) -> usize,
+        terminated_every: usize,
+    ) -> Replay {
+        let mut replay = Replay::new(od, ad, capacity);
+        for e in 0..episodes {
+            let n = len(e);
             replay
                 .push(crate::replay::Episode {
                     obs: (0..(n + 1) * od)
@@ -690,11 +699,15 @@ mod tests {
                         .collect(),
                     actions: (0..n * ad).map(|_| rng.random_range(-1.0..1.0)).collect(),
                     rewards: (0..n).map(|_| rng.random_range(-1.0..1.0)).collect(),
-                    terminated: e % 2 == 0,
+                    terminated: e % terminated_every == 0,
                 })
                 .unwrap();
         }
         replay
+    }
+
+    fn tiny_replay(rng: &mut ChaCha8Rng, od: usize, ad: usize) -> Replay {
+        random_replay(rng, (od, ad), 10, 4, |e| 3 + 2 * e, 2)
     }
 
     fn params(l: &Learner) -> Vec<f32> {
@@ -765,20 +778,7 @@ mod tests {
             ..Default::default()
         };
         let mut rng = stream_rng(4, 4);
-        let mut replay = Replay::new(od, ad, 100);
-        for e in 0..20 {
-            let n = 10 + 3 * e;
-            replay
-                .push(crate::replay::Episode {
-                    obs: (0..(n + 1) * od)
-                        .map(|_| rng.random_range(-1.0..1.0))
-                        .collect(),
-                    actions: (0..n * ad).map(|_| rng.random_range(-1.0..1.0)).collect(),
-                    rewards: (0..n).map(|_| rng.random_range(-1.0..1.0)).collect(),
-                    terminated: e % 3 == 0,
-                })
-                .unwrap();
-        }
+        let replay = random_replay(&mut rng, (od, ad), 100, 20, |e| 10 + 3 * e, 3);
         let mut a = Learner::new(&config(true), od, ad).unwrap();
         let mut b = Learner::new(&config(false), od, ad).unwrap();
         let before = host(a.critics.q1.lstm.w_h.val());

@@ -3,7 +3,19 @@
 //! files, evaluation reads the best checkpoint, and on the navigation task `endonav eval
 //! --checkpoint` repeats the run's own evaluation exactly (same episodes, same numbers).
 
-use std::process::Command;
+use std::process::{Command, Output};
+
+fn endonav() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_endonav"))
+}
+
+fn assert_success(out: &Output) {
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
 
 #[test]
 fn train_resume_and_eval_a_tiny_run() {
@@ -19,19 +31,14 @@ fn train_resume_and_eval_a_tiny_run() {
     )
     .unwrap();
     let run = dir.join("run");
-    let exe = env!("CARGO_BIN_EXE_endonav");
-    let out = Command::new(exe)
+    let out = endonav()
         .args(["train", "--env", "toy", "--config"])
         .arg(&config)
         .arg("--out")
         .arg(&run)
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_success(&out);
     for f in [
         "config.toml",
         "metrics.csv",
@@ -49,19 +56,15 @@ fn train_resume_and_eval_a_tiny_run() {
         "header + evaluations at 120 and 240:\n{metrics}"
     );
     // a finished run resumes to an immediate finish
-    let out = Command::new(exe)
+    let out = endonav()
         .arg("train")
         .arg("--resume")
         .arg(&run)
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_success(&out);
     // refusing to overwrite without --force
-    let out = Command::new(exe)
+    let out = endonav()
         .args(["train", "--config"])
         .arg(&config)
         .arg("--out")
@@ -69,24 +72,20 @@ fn train_resume_and_eval_a_tiny_run() {
         .output()
         .unwrap();
     assert!(!out.status.success());
-    let out = Command::new(exe)
+    let out = endonav()
         .args(["eval", "--checkpoint"])
         .arg(run.join("best"))
         .args(["--episodes", "3", "--json"])
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_success(&out);
     let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(report["overall"]["episodes"], 3);
     assert!(report["overall"]["success_rate"]
         .as_f64()
         .is_some_and(|s| (0.0..=1.0).contains(&s)));
     // the navigation task's options do not apply to a toy run
-    let out = Command::new(exe)
+    let out = endonav()
         .args(["eval", "--checkpoint"])
         .arg(run.join("best"))
         .args(["--cases", "vasc01"])
@@ -110,8 +109,7 @@ fn nav_run_on_the_mechanics_and_eval_of_its_checkpoint_agree() {
     )
     .unwrap();
     let run = dir.join("run");
-    let exe = env!("CARGO_BIN_EXE_endonav");
-    let out = Command::new(exe)
+    let out = endonav()
         .args([
             "train",
             "--env",
@@ -127,11 +125,7 @@ fn nav_run_on_the_mechanics_and_eval_of_its_checkpoint_agree() {
         .arg(&run)
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_success(&out);
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(
         stdout.contains("overall"),
@@ -141,18 +135,14 @@ fn nav_run_on_the_mechanics_and_eval_of_its_checkpoint_agree() {
     assert!(env_toml.contains("kind = \"nav\""), "{env_toml}");
     assert!(env_toml.contains("experiment1_eval"), "{env_toml}");
     let episodes_out = dir.join("episodes.jsonl");
-    let out = Command::new(exe)
+    let out = endonav()
         .args(["eval", "--checkpoint"])
         .arg(run.join("best"))
         .args(["--episodes", "3", "--json", "--episodes-out"])
         .arg(&episodes_out)
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_success(&out);
     let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(report["controller"], "sac");
     assert_eq!(report["overall"]["episodes"], 3);
@@ -189,7 +179,7 @@ fn nav_run_on_the_mechanics_and_eval_of_its_checkpoint_agree() {
         );
     }
     // --checkpoint and --controller exclude each other
-    let out = Command::new(exe)
+    let out = endonav()
         .args(["eval", "--checkpoint"])
         .arg(run.join("best"))
         .args(["--controller", "expert"])
