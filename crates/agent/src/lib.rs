@@ -7,12 +7,14 @@
 //! - [`Replay`]: whole episodes, sampled as sequences with burn-in.
 //! - [`PolicySnapshot`]: the policy as plain arrays for acting and evaluation.
 //! - [`PolicyController`]: a policy as an `env::Controller` (evaluation with the env's metrics).
+//! - [`irl`]: maximum-entropy IRL reward networks from demonstrations (R2, R3, R5, R6).
 #![warn(missing_docs)]
 
 mod checkpoint;
 mod config;
 mod controller;
 mod error;
+pub mod irl;
 mod lstm_cpu;
 mod nav;
 mod nets;

@@ -61,6 +61,7 @@ mod env;
 mod episode;
 mod error;
 mod expert;
+mod irl_model;
 mod metrics;
 mod observation;
 mod params;
@@ -91,6 +92,10 @@ pub use episode::{
 };
 pub use error::{EnvError, Result};
 pub use expert::{Expert, ExpertParams};
+pub use irl_model::{
+    DenseLayer, IrlModelInfo, IrlModelPaths, IrlRewardModel, IrlRewardNet, IRL_MODEL_FILE,
+    IRL_MODEL_FORMAT, IRL_MODEL_VERSION,
+};
 pub use metrics::{
     mean_sd, summarise, EpisodeMetrics, EpisodeRecorder, MetricsSummary, StepRecord,
 };
