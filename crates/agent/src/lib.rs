@@ -8,6 +8,8 @@
 //!   seeds ([`evaluate`]), `metrics.csv`/`progress.csv`, checkpoints with exact resume.
 //! - [`PolicySnapshot`]: the policy as plain arrays for acting and evaluation;
 //!   [`PolicyController`] runs it as an `env::Controller`.
+//! - [`EnvSpec`]: the task of a run (`env.toml`) and the environments built from it
+//!   ([`nav_factory`], [`toy_factory`]; evaluation on `env::evaluation`'s schedule).
 //! - [`irl`]: maximum-entropy IRL reward networks from demonstrations (R2, R3, R5, R6).
 //!
 //! Invariant: a run's numbers depend only on its configuration (seed included), its task and
@@ -29,6 +31,7 @@ mod policy;
 mod replay;
 mod resume;
 mod rollout;
+mod run_task;
 mod sac;
 mod task;
 mod toy;
@@ -42,6 +45,9 @@ pub use evaluation::evaluate;
 pub use nav::NavEnv;
 pub use policy::{LstmState, PolicySnapshot};
 pub use replay::{Episode, Replay};
+pub use run_task::{
+    nav_factory, run_file, toy_factory, EnvKind, EnvSpec, NavRunEnv, ScheduledNav, ENV_FILE,
+};
 pub use sac::{Learner, UpdateStats};
 pub use task::{EnvError, Environment, Step};
 pub use toy::{PointReach, PointReachParams};
