@@ -15,6 +15,7 @@ use anatomy::Side;
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
+use crate::episode::EpisodeSpec;
 use crate::error::{EnvError, Result};
 use crate::metrics::EpisodeMetrics;
 use crate::params::EnvParams;
@@ -22,8 +23,11 @@ use crate::reward::RewardTerms;
 
 /// The `format` string in every manifest.
 pub const DEMO_FORMAT: &str = "endonav-demonstrations";
-/// The format version written; readers accept this version.
-pub const DEMO_FORMAT_VERSION: u32 = 1;
+/// The format version written. Readers accept versions 1 and 2 (version 2 added each
+/// episode's `spec` and each step's `wrong_branch`; a version-1 file reads with them `None`).
+pub const DEMO_FORMAT_VERSION: u32 = 2;
+/// The oldest format version readers accept.
+pub const DEMO_FORMAT_MIN_VERSION: u32 = 1;
 /// The manifest's file name.
 pub const MANIFEST_FILE: &str = "manifest.json";
 
@@ -55,6 +59,10 @@ pub struct DemoStep {
     pub tip_force_max_n: f64,
     /// Shortest centerline distance from the guidewire tip to the target, mm.
     pub path_length_mm: f64,
+    /// The guidewire tip is in a branch off the route to the target (`StepInfo::wrong_branch`;
+    /// version 2, `None` in version-1 files).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub wrong_branch: Option<bool>,
     /// The step's reward and its parts (`null` at t = 0).
     pub reward: Option<RewardTerms>,
     /// The target was reached on this step.
@@ -77,6 +85,10 @@ pub struct DemoEpisodeMeta {
     pub target_index: usize,
     /// The seed given to reset, if any.
     pub seed: Option<u64>,
+    /// The whole episode definition (case index, side, target, initial rotations, scaling),
+    /// so the episode can be started again exactly (version 2, `None` in version-1 files).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub spec: Option<EpisodeSpec>,
     /// Who produced it ("expert", "keyboard", …).
     pub controller: String,
     /// Number of steps (lines − 1).
@@ -206,12 +218,15 @@ pub fn read_demonstrations(dir: impl AsRef<Path>) -> Result<Demonstrations> {
             e.to_string(),
         )
     })?;
-    if manifest.format != DEMO_FORMAT || manifest.version != DEMO_FORMAT_VERSION {
+    if manifest.format != DEMO_FORMAT
+        || !(DEMO_FORMAT_MIN_VERSION..=DEMO_FORMAT_VERSION).contains(&manifest.version)
+    {
         return Err(EnvError::format(
             &mpath,
             "format/version",
             format!(
-                "expected {DEMO_FORMAT} version {DEMO_FORMAT_VERSION}, found {} version {}",
+                "expected {DEMO_FORMAT} version {DEMO_FORMAT_MIN_VERSION}–{DEMO_FORMAT_VERSION}, \
+                 found {} version {}",
                 manifest.format, manifest.version
             ),
         ));
@@ -322,6 +337,7 @@ mod tests {
             tip_force_n: f,
             tip_force_max_n: f * 1.5,
             path_length_mm: 100.0 - t as f64 * 5.333_333_333_333_333,
+            wrong_branch: Some(t == 2),
             reward: (t > 0).then_some(RewardTerms {
                 dense: -0.004_666_666_666_666_667,
                 learned: None,
@@ -340,6 +356,15 @@ mod tests {
             side: Side::Left,
             target_index: 3,
             seed: Some(42),
+            spec: Some(EpisodeSpec {
+                case_index: 0,
+                side: Side::Left,
+                target_index: 3,
+                catheter_rotation_rad: 0.1,
+                guidewire_rotation_rad: 1.0 / 3.0,
+                height_scale: 1.0,
+                width_scale: 1.1,
+            }),
             controller: controller.into(),
             steps: 0,
             success: false,
@@ -372,6 +397,32 @@ mod tests {
         assert_eq!(d.episodes[1].steps, b);
         // A second writer refuses to clobber the set.
         assert!(DemoWriter::create(&dir, &params).is_err());
+        let _ = fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn version_1_sets_still_read() {
+        // A version-1 set: no episode spec, no wrong-branch flags.
+        let dir = tmpdir("demo-v1");
+        let mut w = DemoWriter::create(&dir, &EnvParams::default()).unwrap();
+        let mut a: Vec<DemoStep> = (0..3).map(|t| step(t, 0.2)).collect();
+        for s in &mut a {
+            s.wrong_branch = None;
+        }
+        let mut m = meta("keyboard");
+        m.spec = None;
+        w.write_episode(m, &a).unwrap();
+        let mpath = dir.join(MANIFEST_FILE);
+        let text = fs::read_to_string(&mpath).unwrap();
+        assert!(!text.contains("\"spec\"") && !text.contains("wrong_branch"));
+        fs::write(&mpath, text.replace("\"version\": 2", "\"version\": 1")).unwrap();
+        let d = read_demonstrations(&dir).unwrap();
+        assert_eq!(d.manifest.version, 1);
+        assert_eq!(d.episodes[0].meta.spec, None);
+        assert_eq!(d.episodes[0].steps, a);
+        fs::write(&mpath, text.replace("\"version\": 2", "\"version\": 3")).unwrap();
+        let msg = read_demonstrations(&dir).unwrap_err().to_string();
+        assert!(msg.contains("version 3"), "{msg}");
         let _ = fs::remove_dir_all(&dir);
     }
 

@@ -37,6 +37,7 @@ use crate::observation::{
     Tracking2d,
 };
 use crate::params::EnvParams;
+use crate::irl_model::IrlRewardModel;
 use crate::reward::{reward, RewardInputs, RewardModel};
 use crate::sim::{DeviceStart, SimSnapshot, Simulator};
 
@@ -74,8 +75,9 @@ pub struct Env<S: Simulator> {
 
 impl<S: Simulator> Env<S> {
     /// An environment over `cases` (which must be the ones `params.cases` names, in order)
-    /// stepping `sim`. R2, R3, R5 and R6 need a reward model: give it with
-    /// [`Env::with_reward_model`] before the first reset.
+    /// stepping `sim`. R2, R3, R5 and R6 need a reward model: the ones `params.irl_models`
+    /// names are loaded here, or give one with [`Env::with_reward_model`] before the first
+    /// reset.
     pub fn new(params: EnvParams, cases: Arc<CaseSet>, sim: S) -> Result<Self> {
         params.validate()?;
         if cases.sources() != params.cases.as_slice() {
@@ -113,11 +115,23 @@ impl<S: Simulator> Env<S> {
             }
             usable_sides.push(sides);
         }
+        // The learned reward models the parameters name (loaded once per env; a missing model
+        // for a configured side is an error only when the reward needs it).
+        let reward_model: Option<Arc<dyn RewardModel>> = if params.irl_models.is_empty() {
+            None
+        } else {
+            let needed: &[Side] = if params.reward.needs_model() {
+                &params.sides
+            } else {
+                &[]
+            };
+            Some(Arc::new(IrlRewardModel::load(&params.irl_models, needed)?))
+        };
         Ok(Env {
             params,
             cases,
             sim,
-            reward_model: None,
+            reward_model,
             rng: ChaCha8Rng::seed_from_u64(0),
             target_indices,
             usable_sides,

@@ -27,7 +27,10 @@ pub enum EnvError {
     #[error("step called after the episode ended (terminated or truncated); call reset")]
     EpisodeOver,
     /// The reward kind needs a learned reward model (R2, R3, R5, R6) and none was given.
-    #[error("reward {0} needs a learned reward model (none given)")]
+    #[error(
+        "reward {0} needs a learned reward model: set irl_models = {{right = \"…\", left = \"…\"}} \
+         in the env config (models from `endonav irl train`)"
+    )]
     MissingRewardModel(&'static str),
     /// The simulator could not start an episode.
     #[error("simulator failed to reset for case '{case}': {message}")]

@@ -95,7 +95,7 @@ pub use course::{CenterlineLocation, Centerlines, Course, SideBranch};
 pub use demo::{
     force_threshold_from_demonstrations, read_demonstrations, tip_force_stats, DemoEpisode,
     DemoEpisodeMeta, DemoManifest, DemoStep, DemoWriter, Demonstrations, TipForceStats,
-    DEMO_FORMAT, DEMO_FORMAT_VERSION, MANIFEST_FILE,
+    DEMO_FORMAT, DEMO_FORMAT_MIN_VERSION, DEMO_FORMAT_VERSION, MANIFEST_FILE,
 };
 pub use env::Env;
 pub use episode::{

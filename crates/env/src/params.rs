@@ -9,6 +9,7 @@ use anatomy::{Side, BUILTIN_NAMES, TARGETS_PER_SIDE};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{EnvError, Result};
+use crate::irl_model::IrlModelPaths;
 use crate::projection::ProjectionParams;
 use crate::reward::RewardKind;
 
@@ -30,6 +31,12 @@ pub struct EnvParams {
     pub targets: TargetSubset,
     /// Reward function R1 … R6. Default: R1.
     pub reward: RewardKind,
+    /// The learned reward model of each side, for R2, R3, R5 and R6 (`irl_models = {right =
+    /// "models/irl-right", left = "models/irl-left"}`: model files or directories written by
+    /// `endonav irl train`, relative to the working directory). When given, the env loads them
+    /// at construction; R2/R3/R5/R6 need one for every configured side. Default: none.
+    #[serde(skip_serializing_if = "IrlModelPaths::is_empty")]
+    pub irl_models: IrlModelPaths,
     /// Guidewire tip force above which R4–R6 penalise, N. Default: 0.85 (the paper's value,
     /// just above the largest tip force in its demonstrations). Set it from our own
     /// demonstrations with [`crate::force_threshold_from_demonstrations`].
@@ -77,6 +84,7 @@ impl Default for EnvParams {
             sides: Side::BOTH.to_vec(),
             targets: TargetSubset::All,
             reward: RewardKind::R1,
+            irl_models: IrlModelPaths::default(),
             force_threshold_n: 0.85,
             force_sample: TipForceSample::EndOfStep,
             success_radius_mm: 5.0,

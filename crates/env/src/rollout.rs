@@ -32,6 +32,7 @@ impl EpisodeLog {
             side: self.reset.spec.side,
             target_index: self.reset.spec.target_index,
             seed: self.reset.seed,
+            spec: Some(self.reset.spec),
             controller: self.controller.clone(),
             steps: self.metrics.steps,
             success: self.metrics.success,
@@ -67,6 +68,15 @@ fn record<S: Simulator>(
         ),
         tip_force_max_n: snap.tip_force_max_n,
         path_length_mm: env.path_length_mm().expect("an episode is running"),
+        wrong_branch: Some(out.map_or_else(
+            || {
+                let (course, cd) = (env.course(), env.case_data());
+                let (course, cd) = (course.expect("running"), cd.expect("running"));
+                let loc = cd.centerlines.nearest(snap.guidewire_tip_mm());
+                course.in_wrong_branch(&cd.centerlines, &loc, env.params().wrong_branch_margin_mm)
+            },
+            |o| o.info.wrong_branch,
+        )),
         reward: out.map(|o| o.info.reward_terms),
         terminated: out.is_some_and(|o| o.terminated),
         truncated: out.is_some_and(|o| o.truncated),
