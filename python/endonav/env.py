@@ -24,7 +24,7 @@ _TARGET_PRESETS = ("all", "experiment1_train", "experiment1_eval")
 
 
 def _overrides(
-    cases, side, reward, augmentation, targets, max_steps, force_threshold_n, params
+    cases, side, reward, augmentation, targets, max_steps, force_threshold_n, irl_models, params
 ) -> dict:
     """The keyword arguments as `EnvParams` overrides (TOML key names and units)."""
     o: dict = {}
@@ -78,6 +78,17 @@ def _overrides(
         o["max_steps"] = int(max_steps)
     if force_threshold_n is not None:
         o["force_threshold_n"] = float(force_threshold_n)
+    if irl_models is not None:
+        if not isinstance(irl_models, dict):
+            raise _endonav.EndonavError(
+                "irl_models must be a dict {'right': path, 'left': path} (either may be left out)")
+        unknown = set(irl_models) - {"right", "left"}
+        if unknown:
+            raise _endonav.EndonavError(
+                f"irl_models: unknown side(s) {sorted(unknown)} (the sides are 'right' and 'left')")
+        o["irl_models"] = {
+            k: (None if v is None else os.fspath(v)) for k, v in irl_models.items()
+        }
     if params:
         for k, v in params.items():
             if k in o and isinstance(o[k], dict) and isinstance(v, dict):
@@ -104,9 +115,13 @@ class CerebralMTEnv(gym.Env):
     Keyword arguments (all optional; defaults are the paper's experiment 2 training set-up):
         cases: built-in names (``vasc01`` … ``vasc12``) or case JSON paths; one or a list.
         side: ``"left"``, ``"right"`` or ``"both"``.
-        reward: ``"R1"`` (dense path-length reward) or ``"R4"`` (R1 with the tip-force
-            penalty above ``force_threshold_n``). R2, R3, R5, R6 need a learned reward
-            model and raise until the package has one.
+        reward: ``"R1"`` (dense path-length reward), ``"R2"`` (the learned IRL reward of
+            the episode's side), ``"R3"`` (R1 + 0.001·R2), or ``"R4"``/``"R5"``/``"R6"``
+            (R1/R2/R3 with the tip-force penalty above ``force_threshold_n``). R2, R3, R5
+            and R6 need ``irl_models``.
+        irl_models: ``{"right": path, "left": path}``: the reward model of each side
+            (files or directories written by ``endonav irl train``; docs/irl.md), needed
+            by R2, R3, R5 and R6 for every side the env uses.
         augmentation: ``True`` for the paper's height/width scaling 0.7–1.3 at each reset,
             or a dict (``enabled``, ``height_range``, ``width_range``).
         targets: ``"all"``, ``"experiment1_train"`` (0, 2, 4, 6, 8),
@@ -115,7 +130,8 @@ class CerebralMTEnv(gym.Env):
         max_steps (alias max_episode_steps): the env's own step limit. Through
             ``gymnasium.make``, ``max_episode_steps=`` instead adds Gymnasium's TimeLimit
             wrapper on top (which does not fill ``truncation_reason``).
-        force_threshold_n: R4's force threshold, N (default 0.85).
+        force_threshold_n: R4–R6's force threshold, N (default 0.85; ``endonav demo stats``
+            prints the one the paper's rule gives for a demonstration set).
         config: path to an env TOML file (as for the ``endonav`` CLI); keywords override it.
         params: dict of further ``EnvParams`` fields (TOML names and units).
         render_mode: ``None`` or ``"rgb_array"``; render_width: image width, px.
@@ -134,6 +150,7 @@ class CerebralMTEnv(gym.Env):
         max_steps: Optional[int] = None,
         max_episode_steps: Optional[int] = None,
         force_threshold_n: Optional[float] = None,
+        irl_models: Optional[dict] = None,
         config: Optional[Union[str, os.PathLike]] = None,
         params: Optional[dict] = None,
         render_mode: Optional[str] = None,
@@ -153,7 +170,8 @@ class CerebralMTEnv(gym.Env):
             with open(config, encoding="utf-8") as f:
                 toml_text = f.read()
         overrides = _overrides(
-            cases, side, reward, augmentation, targets, max_steps, force_threshold_n, params
+            cases, side, reward, augmentation, targets, max_steps, force_threshold_n,
+            irl_models, params
         )
         self._core = _endonav.Core(toml_text, json.dumps(overrides))
         self.render_mode = render_mode

@@ -84,18 +84,17 @@ impl Core {
     /// `endonav`'s CLI) or `None` for the defaults; `overrides_json`: a JSON object of
     /// `EnvParams` fields (same names and units as the TOML keys) applied on top. Cases
     /// are built-in names (`vasc01` …) or case JSON paths; they are loaded here, so a bad
-    /// case raises now. Rewards R2, R3, R5 and R6 need a learned reward model, which the
-    /// Python package does not have yet: they raise.
+    /// case raises now. Rewards R2, R3, R5 and R6 need a learned reward model per side
+    /// (`irl_models`, files written by `endonav irl train`), also loaded here: a missing or
+    /// bad model raises now.
     #[new]
     #[pyo3(signature = (config_toml=None, overrides_json="{}"))]
     fn new(py: Python<'_>, config_toml: Option<&str>, overrides_json: &str) -> PyResult<Self> {
         let p = params::build_params(config_toml, overrides_json).map_err(value_err)?;
-        if p.reward.needs_model() {
-            return Err(value_err(format!(
-                "reward {} needs a learned reward model (the IRL stage), which the Python \
-                 package does not provide yet; use R1 or R4",
-                p.reward.name()
-            )));
+        if p.reward.needs_model() && p.irl_models.is_empty() {
+            return Err(value_err(
+                env::EnvError::MissingRewardModel(p.reward.name()).to_string(),
+            ));
         }
         let (env, cases) = py
             .detach(|| {

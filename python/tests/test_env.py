@@ -151,8 +151,10 @@ def test_order_errors_raise():
     [
         ({"cases": ["vasc99"]}, "vasc99"),
         ({"cases": []}, "at least one case"),
-        ({"reward": "R2"}, "learned reward model"),
-        ({"reward": "R6"}, "learned reward model"),
+        ({"reward": "R2"}, "irl_models"),
+        ({"reward": "R6"}, "irl_models"),
+        ({"reward": "R3", "irl_models": {"right": None, "left": None}}, "irl_models"),
+        ({"reward": "R3", "irl_models": {"up": "m.json"}}, "unknown side"),
         ({"reward": "R9"}, "R1"),
         ({"side": "up"}, "side"),
         ({"targets": [12]}, "out of range"),
@@ -399,3 +401,51 @@ def test_cases_sharing_a_name_are_kept_apart(tmp_path):
                                  "push", episodes=2, seed=4)
         assert both["per_case"][key] == alone["per_case"]["vasc01"]
     assert both["overall"]["episodes"] == 4
+
+
+def _reward_model(path, side, bound=0.5):
+    """A one-layer reward model: r = bound·tanh(obs[6] − 0.2·obs[7] + 0.1) (guidewire tip)."""
+    weight = [0.0] * 30
+    weight[6], weight[7] = 1.0, -0.2
+    model = {
+        "format": "endonav-irl-reward", "version": 1, "side": side, "input_len": 30,
+        "input_mean": [0.0] * 30, "input_scale": [1.0] * 30, "input_mask": [True] * 30,
+        "layers": [{"inputs": 30, "outputs": 1, "weight": weight, "bias": [0.1]}],
+        "output_bound": bound,
+    }
+    path.write_text(json.dumps(model))
+    return lambda obs: bound * np.tanh(float(obs[6]) - 0.2 * float(obs[7]) + 0.1)
+
+
+@pytest.mark.parametrize("reward", ["R2", "R3", "R5", "R6"])
+def test_learned_rewards_with_a_model_file(tmp_path, reward):
+    right = _reward_model(tmp_path / "right.json", "right")
+    left = _reward_model(tmp_path / "left.json", "left", bound=0.25)
+    env = endonav.CerebralMTEnv(
+        cases=["vasc01"], reward=reward, force_threshold_n=0.0,
+        irl_models={"right": tmp_path / "right.json", "left": str(tmp_path / "left.json")},
+    )
+    obs, info = env.reset(seed=3)
+    learned = right if info["side"] == "right" else left
+    for _ in range(5):
+        obs, r, term, trunc, info = env.step(np.array([1.0, 0.0, 1.0, 0.0]))
+        want_learned = learned(obs)
+        assert info["reward_learned"] == pytest.approx(want_learned, abs=1e-6)
+        dense, pen = info["reward_dense"], info["reward_force_penalty"]
+        base = {"R2": want_learned, "R5": want_learned,
+                "R3": dense + 0.001 * want_learned, "R6": dense + 0.001 * want_learned}[reward]
+        if reward in ("R5", "R6"):
+            base -= pen
+        assert r == pytest.approx(base, abs=1e-6)
+        if term or trunc:
+            break
+
+
+def test_a_model_for_the_wrong_side_or_missing_file_raises(tmp_path):
+    _reward_model(tmp_path / "right.json", "right")
+    with pytest.raises(endonav.EndonavError, match="trained for the Right side"):
+        endonav.CerebralMTEnv(cases=["vasc01"], side="left", reward="R2",
+                              irl_models={"left": tmp_path / "right.json"})
+    with pytest.raises(OSError, match="nope.json"):
+        endonav.CerebralMTEnv(cases=["vasc01"], side="left", reward="R2",
+                              irl_models={"left": tmp_path / "nope.json"})

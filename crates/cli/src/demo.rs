@@ -11,6 +11,9 @@ use env::{
     derive_seed, force_threshold_from_demonstrations, read_demonstrations, run_episode,
     tip_force_stats, CaseSet, DemoWriter,
 };
+use rand::seq::SliceRandom;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
 use crate::common::task_params;
@@ -31,7 +34,8 @@ pub struct RecordArgs {
     /// Who demonstrates: `expert` (or `random`, `push` for tests).
     #[arg(long, default_value = "expert")]
     pub controller: String,
-    /// Demonstrations per case and side (the paper: 2 targets per side, 4 per vasculature).
+    /// Demonstrations per case and side, each to a different target of the side (the paper: 2
+    /// per side, 4 per vasculature).
     #[arg(long, default_value_t = 2)]
     pub per_case: usize,
     /// Cases, comma-separated: built-in names or case files. Default: vasc01…vasc10.
@@ -102,13 +106,22 @@ fn record(a: RecordArgs) -> Result<ExitCode> {
         jobs.par_iter()
             .map(|&(c, k)| -> Result<_> {
                 let tries = if a.keep_failures { 1 } else { 5 };
+                let name = &cases.get(c).expect("index in range").case.name;
+                // Sides alternate with k; the j-th demonstration of a side takes the j-th target
+                // of a per-(case, side) shuffle, so a side's targets differ (the paper: two random
+                // targets per MCA); a retry takes the next unused one.
+                let (side_slot, j) = (k % sides, k / sides);
+                let mut order = targets.clone();
+                order.shuffle(&mut ChaCha8Rng::seed_from_u64(episode_seed(
+                    a.seed,
+                    name,
+                    usize::MAX - side_slot,
+                )));
                 let mut last = None;
                 for attempt in 0..tries {
-                    let name = &cases.get(c).expect("index in range").case.name;
                     let seed = derive_seed(episode_seed(a.seed, name, k), attempt as u64);
-                    // A target drawn from the seed, the side alternating.
                     let mut spec = episode_spec(&params, &cases, c, k, seed)?;
-                    spec.target_index = targets[(seed % targets.len() as u64) as usize];
+                    spec.target_index = order[(j + attempt * a.per_case) % order.len()];
                     let mut env = make_env(&params, &cases)?;
                     let mut ctrl = make_controller(&a.controller)?;
                     let log = run_episode(&mut env, ctrl.as_mut(), Some(spec), seed)?;

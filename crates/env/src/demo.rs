@@ -414,7 +414,9 @@ mod tests {
         w.write_episode(m, &a).unwrap();
         let mpath = dir.join(MANIFEST_FILE);
         let text = fs::read_to_string(&mpath).unwrap();
-        assert!(!text.contains("\"spec\"") && !text.contains("wrong_branch"));
+        assert!(!text.contains("\"spec\""));
+        let ep = fs::read_to_string(dir.join("episode_0000.jsonl")).unwrap();
+        assert!(!ep.contains("wrong_branch"));
         fs::write(&mpath, text.replace("\"version\": 2", "\"version\": 1")).unwrap();
         let d = read_demonstrations(&dir).unwrap();
         assert_eq!(d.manifest.version, 1);

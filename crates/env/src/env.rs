@@ -31,13 +31,13 @@ use crate::episode::{
     terminal, tip_force_reading, truncation, EpisodeSpec, ResetInfo, StepInfo, StepOutcome,
 };
 use crate::error::{EnvError, Result};
+use crate::irl_model::IrlRewardModel;
 use crate::metrics::{EpisodeMetrics, EpisodeRecorder, StepRecord};
 use crate::observation::{
     action_space, observation, observation_space, tracking_2d, BoxSpace, ObsFrame, Observation,
     Tracking2d,
 };
 use crate::params::EnvParams;
-use crate::irl_model::IrlRewardModel;
 use crate::reward::{reward, RewardInputs, RewardModel};
 use crate::sim::{DeviceStart, SimSnapshot, Simulator};
 

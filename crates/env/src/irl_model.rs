@@ -263,10 +263,8 @@ fn model_file(path: &Path) -> PathBuf {
 #[serde(deny_unknown_fields, default)]
 pub struct IrlModelPaths {
     /// The right-side (RICA → RMCA) model.
-    #[serde(skip_serializing_if = "Option::is_none")]
     pub right: Option<String>,
     /// The left-side (LICA → LMCA) model.
-    #[serde(skip_serializing_if = "Option::is_none")]
     pub left: Option<String>,
 }
 

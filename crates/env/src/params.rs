@@ -33,9 +33,9 @@ pub struct EnvParams {
     pub reward: RewardKind,
     /// The learned reward model of each side, for R2, R3, R5 and R6 (`irl_models = {right =
     /// "models/irl-right", left = "models/irl-left"}`: model files or directories written by
-    /// `endonav irl train`, relative to the working directory). When given, the env loads them
-    /// at construction; R2/R3/R5/R6 need one for every configured side. Default: none.
-    #[serde(skip_serializing_if = "IrlModelPaths::is_empty")]
+    /// `endonav irl train`, relative to the working directory, like case paths). When given,
+    /// the env loads them at construction; R2/R3/R5/R6 need one for every configured side
+    /// (the error names the missing `irl_models.<side>`). Default: none.
     pub irl_models: IrlModelPaths,
     /// Guidewire tip force above which R4–R6 penalise, N. Default: 0.85 (the paper's value,
     /// just above the largest tip force in its demonstrations). Set it from our own

@@ -113,7 +113,6 @@ fn close(a: f64, b: f64, tol: f64) {
     assert!((a - b).abs() < tol, "{a} vs {b}");
 }
 
-
 /// A one-layer model over the guidewire tip (x', y'):
 /// `r = 0.5·tanh(2·(x' − 0.1)·2 + (y' − 0)·1 − 0.1)`; every other input has weight 0.
 fn model(side: Side) -> IrlRewardNet {
@@ -171,9 +170,17 @@ fn learned_rewards_from_a_model_file_by_hand() {
     let penalty_21 = 0.01 * (0.25 - 0.1);
     for (kind, at_1, at_21) in [
         (RewardKind::R2, r_1, r_21),
-        (RewardKind::R3, dense_1 + 0.001 * r_1, dense_21 + 0.001 * r_21),
+        (
+            RewardKind::R3,
+            dense_1 + 0.001 * r_1,
+            dense_21 + 0.001 * r_21,
+        ),
         (RewardKind::R5, r_1, r_21 - penalty_21),
-        (RewardKind::R6, dense_1 + 0.001 * r_1, dense_21 + 0.001 * r_21 - penalty_21),
+        (
+            RewardKind::R6,
+            dense_1 + 0.001 * r_1,
+            dense_21 + 0.001 * r_21 - penalty_21,
+        ),
         (RewardKind::R1, dense_1, dense_21),
     ] {
         let toml = format!(
