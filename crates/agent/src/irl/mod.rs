@@ -34,6 +34,7 @@
 mod config;
 mod estimator;
 pub mod gridworld;
+pub mod nav;
 mod train;
 
 pub use config::{IrlConfig, SamplerConfig};
