@@ -24,7 +24,7 @@ _TARGET_PRESETS = ("all", "experiment1_train", "experiment1_eval")
 
 
 def _overrides(
-    cases, side, reward, augmentation, targets, max_steps, force_threshold_n, params
+    cases, side, reward, augmentation, targets, max_steps, force_threshold_n, physics, params
 ) -> dict:
     """The keyword arguments as `EnvParams` overrides (TOML key names and units)."""
     o: dict = {}
@@ -78,6 +78,12 @@ def _overrides(
         o["max_steps"] = int(max_steps)
     if force_threshold_n is not None:
         o["force_threshold_n"] = float(force_threshold_n)
+    if physics is not None:
+        if not isinstance(physics, dict):
+            raise _endonav.EndonavError(
+                "physics must be a dict of physics settings (the [physics] table of a task "
+                "file: preset, friction, guidewire, catheter, mesh, solver, ...)")
+        o["physics"] = dict(physics)
     if params:
         for k, v in params.items():
             if k in o and isinstance(o[k], dict) and isinstance(v, dict):
@@ -116,7 +122,11 @@ class CerebralMTEnv(gym.Env):
             ``gymnasium.make``, ``max_episode_steps=`` instead adds Gymnasium's TimeLimit
             wrapper on top (which does not fill ``truncation_reason``).
         force_threshold_n: R4's force threshold, N (default 0.85).
-        config: path to an env TOML file (as for the ``endonav`` CLI); keywords override it.
+        physics: dict of device-mechanics settings, the ``[physics]`` table of a task file:
+            ``preset`` (a scene, e.g. ``"steve-dualdevice"``), ``friction``, ``guidewire`` /
+            ``catheter`` (a device preset name or every field), ``mesh``, ``solver``, ...;
+            unset fields come from the preset (``paper`` by default). See docs/devices.md.
+        config: path to a task TOML file (as ``endonav ... --task``); keywords override it.
         params: dict of further ``EnvParams`` fields (TOML names and units).
         render_mode: ``None`` or ``"rgb_array"``; render_width: image width, px.
     """
@@ -134,6 +144,7 @@ class CerebralMTEnv(gym.Env):
         max_steps: Optional[int] = None,
         max_episode_steps: Optional[int] = None,
         force_threshold_n: Optional[float] = None,
+        physics: Optional[dict] = None,
         config: Optional[Union[str, os.PathLike]] = None,
         params: Optional[dict] = None,
         render_mode: Optional[str] = None,
@@ -153,7 +164,8 @@ class CerebralMTEnv(gym.Env):
             with open(config, encoding="utf-8") as f:
                 toml_text = f.read()
         overrides = _overrides(
-            cases, side, reward, augmentation, targets, max_steps, force_threshold_n, params
+            cases, side, reward, augmentation, targets, max_steps, force_threshold_n, physics,
+            params
         )
         self._core = _endonav.Core(toml_text, json.dumps(overrides))
         self.render_mode = render_mode

@@ -399,3 +399,40 @@ def test_cases_sharing_a_name_are_kept_apart(tmp_path):
                                  "push", episodes=2, seed=4)
         assert both["per_case"][key] == alone["per_case"]["vasc01"]
     assert both["overall"]["episodes"] == 4
+
+
+def _push_trace(env, seed, steps=60):
+    env.reset(seed=seed)
+    trace = []
+    for _ in range(steps):
+        obs, _, term, trunc, info = env.step(np.array([1.0, 0.0, 1.0, 0.0], np.float32))
+        trace.append((obs.tobytes(), info["path_length_mm"], info["tip_force_n"]))
+        if term or trunc:
+            break
+    return trace
+
+
+def test_physics_settings_reach_the_simulator(make, tmp_path):
+    sticky = make(physics={"friction": 0.5})
+    p = sticky.unwrapped.env_params()["physics"]
+    assert p["friction"] == 0.5
+    assert p["guidewire"] == make().unwrapped.env_params()["physics"]["guidewire"]
+    assert _push_trace(sticky, 3) != _push_trace(make(), 3), "friction changes the episode"
+    assert _push_trace(sticky, 3) == _push_trace(make(physics={"friction": 0.5}), 3)
+    # Nested tables merge key by key; a preset names a scene; the file's table is kept.
+    env = make(physics={"solver": {"substeps": 3}})
+    assert env.unwrapped.env_params()["physics"]["solver"]["substeps"] == 3
+    assert env.unwrapped.env_params()["physics"]["solver"]["iterations"] > 0
+    scene = make(physics={"preset": "steve-dualdevice"}).unwrapped.env_params()["physics"]
+    assert scene["guidewire"] != p["guidewire"]
+    cfg = tmp_path / "task.toml"
+    cfg.write_text("[physics]\nfriction = 0.3\n")
+    env = endonav.CerebralMTEnv(cases="vasc01", config=cfg, physics={"max_push_force_n": 0.2})
+    q = env.env_params()["physics"]
+    assert q["friction"] == 0.3 and q["max_push_force_n"] == 0.2
+    with pytest.raises(endonav.EndonavError, match="physics.frction"):
+        make(physics={"frction": 0.5})
+    with pytest.raises(endonav.EndonavError, match="friction"):
+        make(physics={"friction": -1.0})
+    with pytest.raises(endonav.EndonavError, match="physics must be a dict"):
+        make(physics=0.5)

@@ -49,9 +49,12 @@ pub struct SimArgs {
     /// Random seed.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Simulator parameters (TOML: a `preset` and/or any `SimParams` fields, devices by
-    /// name or in full, see docs/devices.md; the `paper` preset otherwise).
+    /// Task file: its `[physics]` table (a `preset` and/or any `SimParams` field, devices
+    /// by name or in full, docs/devices.md) and drive; the defaults (`paper`) otherwise.
     #[arg(long)]
+    pub task: Option<std::path::PathBuf>,
+    /// Replaced by `--task` (physics settings go in its `[physics]` table).
+    #[arg(long, hide = true)]
     pub params: Option<std::path::PathBuf>,
     /// Print one JSON object instead of text.
     #[arg(long)]
@@ -73,9 +76,10 @@ fn bench_sim(args: SimArgs) -> anyhow::Result<ExitCode> {
     let case = crate::common::load_case(&args.case)?;
     let side: Side = args.side.into();
     let lumen = CaseLumen::new(&case)?;
-    let mut params = crate::simulate::load_params(args.params.as_deref())?;
+    let task = crate::simulate::load_task(args.task.as_deref(), args.params.as_deref())?;
+    let mut params = task.physics;
     params.solver.timings = true;
-    let (mut sim, ins) = sim_for(&case, side, params)?;
+    let (mut sim, ins) = sim_for(&case, side, params, &task)?;
     let targets = case.targets_on(side);
     if targets.is_empty() {
         anyhow::bail!("case '{}' has no targets on the {side:?} side", case.name);

@@ -5,7 +5,7 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use anyhow::{bail, Context, Result};
-use env::{CaseSet, EnvParams, VecEnv};
+use env::{CaseSet, VecEnv};
 
 use env::evaluation::{make_controller, make_env};
 
@@ -21,9 +21,13 @@ pub struct EnvArgs {
     /// Thread counts to measure, comma-separated.
     #[arg(long, value_delimiter = ',', default_value = "1,2")]
     pub threads: Vec<usize>,
-    /// Cases, comma-separated. Default: vasc01…vasc10.
+    /// Cases, comma-separated. Default: the task file's, or vasc01…vasc10.
     #[arg(long, value_delimiter = ',')]
     pub cases: Vec<String>,
+    /// Task file (TOML with `EnvParams` fields, physics in a `[physics]` table); `--cases`
+    /// overrides its cases. Default: the built-in task defaults.
+    #[arg(long)]
+    pub task: Option<std::path::PathBuf>,
     /// Seed for resets and the controllers.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
@@ -40,7 +44,7 @@ pub fn run(a: EnvArgs) -> Result<ExitCode> {
     if a.envs == 0 || a.steps == 0 {
         bail!("--envs and --steps must be ≥ 1");
     }
-    let mut params = EnvParams::default();
+    let mut params = crate::common::read_task(a.task.as_deref())?;
     if !a.cases.is_empty() {
         params.cases = a.cases.clone();
     }

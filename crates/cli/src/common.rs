@@ -4,7 +4,7 @@
 //! Two kinds of settings file, two option names, the same on every subcommand:
 //! `--config FILE` is a learner file (`SacConfig`, `configs/*.toml`, `train` only) and
 //! `--task FILE` a task file (`EnvParams`: cases, targets, reward, … and the `[physics]`
-//! table), read by `train`, `eval`, `simulate`, `demo record` and `bench env`.
+//! table), read by `train`, `eval`, `simulate`, `demo record`, `bench env` and `bench sim`.
 
 use std::path::Path;
 
@@ -25,7 +25,14 @@ pub fn read_task(path: Option<&Path>) -> Result<EnvParams> {
     };
     let text =
         std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-    EnvParams::from_toml(&text).with_context(|| format!("in task file {}", path.display()))
+    EnvParams::from_toml(&text).map_err(|e| {
+        let hint = if toml::from_str::<physics::SimParams>(&text).is_ok() {
+            " (it looks like physics settings alone: put them under a [physics] table)"
+        } else {
+            ""
+        };
+        anyhow::anyhow!(e).context(format!("in task file {}{hint}", path.display()))
+    })
 }
 
 /// Task parameters from `--task`, `--cases` and `--targets`; `run` (a checkpoint's

@@ -65,24 +65,27 @@ pub struct Args {
     /// Skip the PNG frames (write only the GIF).
     #[arg(long)]
     pub gif_only: bool,
-    /// Simulator parameters (TOML: a `preset` and/or any `SimParams` fields, devices by
-    /// name or in full, see docs/devices.md; the `paper` preset otherwise).
+    /// Task file whose `[physics]` table sets the mechanics (a `preset` and/or any
+    /// `SimParams` field, devices by name or in full, docs/devices.md) and whose
+    /// `control_rate_hz`, `max_translation_mm_s`, `max_rotation_deg_s` set the drive; the
+    /// defaults (the `paper` preset) otherwise. The same file `train` and `eval` take.
     #[arg(long)]
+    pub task: Option<PathBuf>,
+    /// Replaced by `--task` (physics settings go in its `[physics]` table).
+    #[arg(long, hide = true)]
     pub params: Option<PathBuf>,
 }
 
-/// Simulator parameters from a TOML file (any subset of the fields), or the defaults.
-pub fn load_params(path: Option<&Path>) -> anyhow::Result<SimParams> {
-    let Some(path) = path else {
-        return Ok(SimParams::default());
-    };
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-    let p: SimParams =
-        toml::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
-    p.validate()
-        .with_context(|| format!("checking {}", path.display()))?;
-    Ok(p)
+/// The task of `--task` (its physics and drive), refusing the former `--params`.
+pub fn load_task(task: Option<&Path>, params: Option<&Path>) -> anyhow::Result<env::EnvParams> {
+    if let Some(p) = params {
+        bail!(
+            "--params is now --task: put the physics settings of {} under a [physics] table \
+             of a task file (docs/task.md)",
+            p.display()
+        );
+    }
+    crate::common::read_task(task)
 }
 
 /// Which insertion point.
@@ -286,17 +289,18 @@ impl Pilot {
     }
 }
 
-/// Set up a simulator at the case's insertion on `side`, driven as the default task is
-/// (its control period and speed limits, from [`env::EnvParams`]).
+/// Set up a simulator at the case's insertion on `side` with the mechanics `params` and the
+/// drive of `task` (its control period and speed limits).
 pub fn sim_for(
     case: &anatomy::Case,
     side: Side,
     params: SimParams,
+    task: &env::EnvParams,
 ) -> anyhow::Result<(Sim, anatomy::Insertion)> {
     let ins = *case
         .insertion(side)
         .with_context(|| format!("case '{}' has no insertion on the {side:?} side", case.name))?;
-    let drive = env::PhysicsSim::drive_limits(&env::EnvParams::default());
+    let drive = env::PhysicsSim::drive_limits(task);
     Ok((Sim::new(params, drive, Insertion::from(&ins))?, ins))
 }
 
@@ -311,7 +315,8 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let case = crate::common::load_case(&args.case)?;
     let side: Side = args.side.into();
     let lumen = CaseLumen::new(&case)?;
-    let (mut sim, ins) = sim_for(&case, side, load_params(args.params.as_deref())?)?;
+    let task = load_task(args.task.as_deref(), args.params.as_deref())?;
+    let (mut sim, ins) = sim_for(&case, side, task.physics, &task)?;
     sim.reset(args.wire_rotation_rad, 0.0);
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
@@ -418,6 +423,8 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         "rejected_substeps": rejected,
         "distance_to_target_mm": pilot.as_ref().map(|p| p.distance_to_target(&sim)),
         "simulation_wall_s": elapsed,
+        "physics": task.physics,
+        "drive": sim.drive(),
     });
     std::fs::write(
         args.out.join("summary.json"),

@@ -59,9 +59,9 @@ pub fn make_controller(name: &str) -> Result<Box<dyn Controller>> {
     })
 }
 
-/// A fresh environment of `params` over `cases` on the device mechanics.
+/// A fresh environment of `params` over `cases` on the device mechanics of `params.physics`.
 pub fn make_env(params: &EnvParams, cases: &Arc<CaseSet>) -> Result<Env<PhysicsSim>> {
-    let sim = PhysicsSim::new(physics::SimParams::default(), params)?;
+    let sim = PhysicsSim::for_task(params)?;
     Env::new(params.clone(), cases.clone(), sim)
 }
 

@@ -1,4 +1,5 @@
-//! `EnvParams`: everything that defines the task, in one serde struct.
+//! `EnvParams`: everything that defines the task, in one serde struct (the device mechanics
+//! included, as its `physics` table).
 //!
 //! Why one struct: an experiment is reproducible only if its whole task definition can be
 //! saved next to its results and read back. Every field has a unit and a default (the
@@ -67,6 +68,14 @@ pub struct EnvParams {
     /// A device tip within this distance (arc length) of a vessel end that has no
     /// continuation truncates the episode, mm. Default: 1.
     pub dead_end_margin_mm: f64,
+    /// The device mechanics: the `[physics]` table of a task file, any field of
+    /// [`physics::SimParams`] with its names, units and validation (a `preset` key names a
+    /// scene, devices may be given by preset name; missing fields come from the preset,
+    /// `paper` by default; see docs/devices.md). The control period and the speed limits are
+    /// not physics settings: they are `control_rate_hz`, `max_translation_mm_s` and
+    /// `max_rotation_deg_s` above, the one copy the simulator's drive is built from.
+    /// Default: [`physics::SimParams::default`].
+    pub physics: physics::SimParams,
 }
 
 impl Default for EnvParams {
@@ -90,6 +99,7 @@ impl Default for EnvParams {
             position_scale_mm: 250.0,
             wrong_branch_margin_mm: 3.0,
             dead_end_margin_mm: 1.0,
+            physics: physics::SimParams::default(),
         }
     }
 }
@@ -209,6 +219,9 @@ impl EnvParams {
         }
         self.augmentation.validate()?;
         self.projection.validate()?;
+        self.physics
+            .validate()
+            .map_err(|e| EnvError::param("physics", e.to_string()))?;
         Ok(())
     }
 }
@@ -366,6 +379,32 @@ mod tests {
         assert_eq!(q.max_steps, 200);
         assert!(EnvParams::from_toml("max_stepz = 3\n").is_err());
         assert!(EnvParams::from_toml("[augmentation]\nenable = true\n").is_err());
+    }
+
+    #[test]
+    fn physics_table_is_partial_validated_and_round_trips() {
+        let p = EnvParams::from_toml("[physics]\nfriction = 0.2\n[physics.solver]\nsubsteps = 3\n")
+            .unwrap();
+        assert_eq!(p.physics.friction, 0.2);
+        assert_eq!(p.physics.solver.substeps, 3);
+        let d = physics::SimParams::default();
+        assert_eq!(
+            p.physics.guidewire, d.guidewire,
+            "the rest from the defaults"
+        );
+        assert_eq!(p.physics.solver.iterations, d.solver.iterations);
+        assert_eq!(EnvParams::from_toml(&p.to_toml()).unwrap(), p);
+        assert_eq!(EnvParams::from_toml("").unwrap().physics, d);
+        let e = EnvParams::from_toml("[physics]\nfrction = 0.2\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("frction"), "{e}");
+        let e = EnvParams::from_toml("[physics]\nfriction = -1.0\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("physics") && e.contains("friction"), "{e}");
+        // The drive is the env's: a control period in the physics table is unknown.
+        assert!(EnvParams::from_toml("[physics]\ncontrol_dt_s = 0.1\n").is_err());
     }
 
     #[test]

@@ -39,6 +39,11 @@ impl PhysicsSim {
         })
     }
 
+    /// The simulator of the task `env`: its mechanics (`env.physics`) and its drive.
+    pub fn for_task(env: &EnvParams) -> Result<Self> {
+        Self::new(env.physics, env)
+    }
+
     /// The physics parameters in use.
     pub fn params(&self) -> &SimParams {
         &self.params
