@@ -103,7 +103,9 @@ pub struct StepOutput {
     pub contact_force_n: Vec<DVec3>,
     /// Guidewire tip force at the end of the step: resultant wall force on the composite
     /// nodes within `tip_force_length_mm` of the wire's distal end, whether or not the
-    /// catheter covers them, N (see [`crate::Sim::device_tip_force_n`]).
+    /// catheter covers them, N (see [`crate::Sim::device_tip_force_n`]). Like every wall
+    /// force here it is an equilibrium force only as far as the step converged: judge it
+    /// with [`StepStats::residual_n`].
     pub tip_force_n: DVec3,
     /// Largest magnitude of the guidewire tip force at the end of any substep of this
     /// step, N.

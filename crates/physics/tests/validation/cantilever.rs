@@ -146,3 +146,43 @@ fn composite_bending_stiffness_is_the_sum_where_the_catheter_covers_the_wire() {
         assert!(err < 0.02, "error {err}");
     }
 }
+
+#[test]
+fn a_softer_distal_section_matches_two_section_beam_theory() {
+    // a 30 mm wire whose last d = 8 mm has a fifth of the shaft's modulus, tip load F:
+    // δ = F·[(L³ − d³)/(3·EI₁) + d³/(3·EI₂)] (∫ M·(L − s)/EI ds with M = F·(L − s))
+    let mut p = straight_params();
+    let (l, d) = (30.0f64, 8.0f64);
+    p.guidewire.distal = Some(physics::DistalSection {
+        length_mm: d,
+        outer_diameter_mm: p.guidewire.outer_diameter_mm,
+        inner_diameter_mm: 0.0,
+        young_modulus_mpa: 0.2 * p.guidewire.young_modulus_mpa,
+    });
+    let (ei1, ei2) = (
+        p.guidewire.bending_stiffness_n_mm2(),
+        p.guidewire.bending_stiffness_at_n_mm2(0.0),
+    );
+    let compliance = (l.powi(3) - d.powi(3)) / (3.0 * ei1) + d.powi(3) / (3.0 * ei2);
+    let f = 0.002 * l / compliance;
+    let mut sim = sim_z(p);
+    sim.deploy_straight(l, 0.0).unwrap();
+    sim.set_loads(Loads {
+        tip_n: DVec3::X * f,
+        ..Loads::default()
+    });
+    sim.relax(&FreeSpace, 2000).expect("converges");
+    let tip = sim.tip_mm(Device::Guidewire);
+    let theory = f * compliance;
+    let uniform = f * l.powi(3) / (3.0 * ei1);
+    let err = rel(tip.x, theory);
+    eprintln!(
+        "two-section cantilever: {:.6} mm vs theory {theory:.6} mm (uniform shaft {uniform:.6} mm), error {:.3} %",
+        tip.x,
+        100.0 * err
+    );
+    assert!(err < 0.02, "error {err}");
+    // (the soft section moves the tip 7.6 % beyond a uniform shaft's: more than the
+    // tolerance, so the test tells them apart)
+    assert!(rel(tip.x, uniform) > 0.05, "the soft section is soft");
+}
