@@ -1,10 +1,10 @@
 //! The learning-curve picture of a run: evaluation success rate (and mean return) against
-//! exploration steps, drawn from `metrics.csv` with anatomy's canvas.
+//! exploration steps, drawn from `metrics.csv` with the `draw` crate.
 
 use std::path::Path;
 
-use anatomy::render::{Anchor, Canvas, Rect, Rgb, TextStyle};
 use anyhow::{Context, Result};
+use draw::{Anchor, Canvas, Rect, Rgb, TextStyle};
 
 /// Reads `(exploration_steps, success_rate)` rows from a run's `metrics.csv`.
 pub fn read_success(metrics_csv: &Path) -> Result<Vec<(f64, f64)>> {
@@ -29,6 +29,15 @@ pub fn read_success(metrics_csv: &Path) -> Result<Vec<(f64, f64)>> {
 
 /// Draws success rate (%) against exploration steps into a PNG (written atomically).
 pub fn draw(points: &[(f64, f64)], title: &str, out_png: &Path) -> Result<()> {
+    let c = picture(points, title)?;
+    let tmp = out_png.with_extension("png.tmp");
+    c.save_png(&tmp)?;
+    std::fs::rename(&tmp, out_png).with_context(|| format!("writing {}", out_png.display()))?;
+    Ok(())
+}
+
+/// The learning-curve picture, 900 × 540 px: success rate (%) against exploration steps.
+pub fn picture(points: &[(f64, f64)], title: &str) -> Result<Canvas> {
     let (w, h) = (900u32, 540u32);
     let mut c = Canvas::new(w, h, Rgb::WHITE)?;
     let plot = Rect::from_xywh(90.0, 50.0, f64::from(w) - 130.0, f64::from(h) - 120.0);
@@ -79,10 +88,7 @@ pub fn draw(points: &[(f64, f64)], title: &str, out_png: &Path) -> Result<()> {
         "evaluation success (deterministic policy)",
         &style,
     );
-    let tmp = out_png.with_extension("png.tmp");
-    c.save_png(&tmp)?;
-    std::fs::rename(&tmp, out_png).with_context(|| format!("writing {}", out_png.display()))?;
-    Ok(())
+    Ok(c)
 }
 
 fn human(v: f64) -> String {
