@@ -45,6 +45,10 @@ pub struct SacConfig {
     /// so the results do not depend on this). Evaluation uses `max(2, rollout_threads)`
     /// threads. Default 1 (the 2-core layout: one core learns, one simulates).
     pub rollout_threads: usize,
+    /// Threads of the learner's own CPU kernels (the five LSTM passes of an update run side by
+    /// side; burn's operations stay on one thread, which measured fastest). The numbers do not
+    /// depend on it. Default 2.
+    pub learner_threads: usize,
     /// Learner device. Default `cpu`.
     pub compute: Compute,
     /// On the CPU, run the LSTMs (forward and backward) in the hand-written kernel of
@@ -131,6 +135,7 @@ impl Default for SacConfig {
             phase_steps: 500,
             parallel: true,
             rollout_threads: 1,
+            learner_threads: 2,
             compute: Compute::Cpu,
             fused_lstm: true,
             heatup_steps: 10_000,
@@ -192,6 +197,7 @@ impl SacConfig {
         let positive = [
             ("n_envs", self.n_envs),
             ("rollout_threads", self.rollout_threads),
+            ("learner_threads", self.learner_threads),
             ("phase_steps", self.phase_steps as usize),
             ("lstm_units", self.lstm_units),
             ("replay_episodes", self.replay_episodes),

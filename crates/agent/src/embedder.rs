@@ -3,14 +3,19 @@
 //! sizes), so that `sac.rs` reads the same either way.
 //!
 //! Why the fused path needs care: burn does not see inside the kernel, so the embedding is a
-//! gradient leaf; after burn's backward pass, [`Embedder::backward`] runs the kernel's own
-//! backward from the leaf's gradient and registers the weight gradients with the optimiser.
+//! gradient leaf; after burn's backward pass, [`Embedder::backward_all`] runs the kernel's own
+//! backward from the leaf's gradient, and [`Embedder::register`] hands the weight gradients
+//! to the optimiser.
+//!
+//! The five LSTMs of an update (policy, two critics, two targets) are independent, so their
+//! kernels run on `learner_threads` threads, each LSTM whole on one thread: the numbers do
+//! not depend on the thread count.
 
 use burn::optim::GradientsParams;
 use burn::tensor::{Device, Gradients, Tensor};
 
 use crate::config::Compute;
-use crate::lstm_cpu::{self, LstmTape, LstmWeights};
+use crate::lstm_cpu::{self, LstmGrads, LstmTape, LstmWeights};
 use crate::nets::Lstm;
 use crate::replay::SequenceBatch;
 use crate::sac::{host, tensor, Learner};
@@ -20,6 +25,8 @@ use crate::sac::{host, tensor, Learner};
 pub(crate) struct Embedder<'a> {
     batch: &'a SequenceBatch,
     fused: bool,
+    /// Threads for the fused kernels (`learner_threads`).
+    threads: usize,
     device: Device,
     obs: Option<Tensor<3>>,
     keep: Option<Tensor<2>>,
@@ -44,6 +51,47 @@ fn lstm_weights(lstm: &Lstm) -> LstmWeights {
     }
 }
 
+/// `f` over `items` on up to `threads` threads (item j on thread `j mod threads`, the calling
+/// thread being one of them); the results in item order. Each item is computed whole by one
+/// thread, so the results do not depend on the thread count.
+pub(crate) fn parallel_map<T: Sync, R: Send>(
+    items: &[T],
+    threads: usize,
+    f: impl Fn(&T) -> R + Sync,
+) -> Vec<R> {
+    let threads = threads.clamp(1, items.len().max(1));
+    if threads == 1 {
+        return items.iter().map(&f).collect();
+    }
+    let f = &f;
+    let mut parts: Vec<Vec<(usize, R)>> = std::thread::scope(|scope| {
+        let others: Vec<_> = (1..threads)
+            .map(|k| {
+                scope.spawn(move || {
+                    (k..items.len())
+                        .step_by(threads)
+                        .map(|j| (j, f(&items[j])))
+                        .collect::<Vec<_>>()
+                })
+            })
+            .collect();
+        let mut parts = vec![(0..items.len())
+            .step_by(threads)
+            .map(|j| (j, f(&items[j])))
+            .collect::<Vec<_>>()];
+        // a panic in a worker is a bug in the kernel: re-raise it on the calling thread
+        parts.extend(
+            others
+                .into_iter()
+                .map(|h| h.join().unwrap_or_else(|p| std::panic::resume_unwind(p))),
+        );
+        parts
+    });
+    let mut all: Vec<(usize, R)> = parts.drain(..).flatten().collect();
+    all.sort_by_key(|(j, _)| *j);
+    all.into_iter().map(|(_, r)| r).collect()
+}
+
 impl<'a> Embedder<'a> {
     pub(crate) fn new(learner: &Learner, batch: &'a SequenceBatch) -> Self {
         let fused = learner.config.fused_lstm && learner.config.compute == Compute::Cpu;
@@ -59,65 +107,98 @@ impl<'a> Embedder<'a> {
         Self {
             batch,
             fused,
+            threads: learner.config.learner_threads.max(1),
             device: learner.device.clone(),
             obs,
             keep,
         }
     }
 
-    pub(crate) fn run(&self, lstm: &Lstm, grad: bool) -> (Tensor<3>, Option<FusedTape>) {
+    /// Runs the LSTMs `lstms` over the batch (the fused kernels on parallel threads); entry i
+    /// keeps a tape for the backward pass when `grad[i]`.
+    pub(crate) fn run_all<const N: usize>(
+        &self,
+        lstms: [&Lstm; N],
+        grad: [bool; N],
+    ) -> [(Tensor<3>, Option<FusedTape>); N] {
         let (b, t, bi) = (self.batch.batch, self.batch.steps, self.batch.burn_in);
-        match (&self.obs, self.fused) {
-            (Some(obs), false) => {
-                let out = lstm.forward_masked(obs.clone(), self.keep.clone(), bi);
-                (out.narrow(1, bi, t + 1), None)
-            }
+        let out: Vec<(Tensor<3>, Option<FusedTape>)> = match (&self.obs, self.fused) {
+            (Some(obs), false) => lstms
+                .iter()
+                .map(|lstm| {
+                    let out = lstm.forward_masked(obs.clone(), self.keep.clone(), bi);
+                    (out.narrow(1, bi, t + 1), None)
+                })
+                .collect(),
             _ => {
-                let weights = lstm_weights(lstm);
-                let tape = lstm_cpu::forward(
-                    &weights,
-                    &self.batch.obs,
-                    &self.batch.keep,
-                    b,
-                    self.batch.positions(),
-                );
-                let out = tensor(
-                    tape.outputs(bi, t + 1),
-                    [b, t + 1, weights.hidden],
-                    &self.device,
-                );
-                if grad {
-                    let leaf = out.require_grad();
-                    (
-                        leaf.clone(),
-                        Some(FusedTape {
-                            weights,
-                            tape,
-                            leaf,
-                        }),
+                let weights: Vec<LstmWeights> = lstms.iter().map(|l| lstm_weights(l)).collect();
+                let tapes = parallel_map(&weights, self.threads, |w| {
+                    lstm_cpu::forward(
+                        w,
+                        &self.batch.obs,
+                        &self.batch.keep,
+                        b,
+                        self.batch.positions(),
                     )
-                } else {
-                    (out, None)
-                }
+                });
+                weights
+                    .into_iter()
+                    .zip(tapes)
+                    .zip(grad)
+                    .map(|((weights, tape), grad)| {
+                        let out = tensor(
+                            tape.outputs(bi, t + 1),
+                            [b, t + 1, weights.hidden],
+                            &self.device,
+                        );
+                        if grad {
+                            let leaf = out.require_grad();
+                            let ft = FusedTape {
+                                weights,
+                                tape,
+                                leaf: leaf.clone(),
+                            };
+                            (leaf, Some(ft))
+                        } else {
+                            (out, None)
+                        }
+                    })
+                    .collect()
             }
-        }
+        };
+        out.try_into()
+            .unwrap_or_else(|_| unreachable!("one output per LSTM"))
     }
 
-    /// Adds the fused LSTM's weight gradients (from burn's gradient at its output) to `into`.
-    pub(crate) fn backward(
+    /// The fused LSTMs' weight gradients from burn's gradients at their outputs (the kernels'
+    /// backward passes on parallel threads); `None` for the burn path, whose gradients burn
+    /// computed itself, or an output without a gradient.
+    pub(crate) fn backward_all<const N: usize>(
         &self,
-        tape: Option<FusedTape>,
-        lstm: &Lstm,
+        tapes: [Option<FusedTape>; N],
         grads: &Gradients,
-        into: &mut GradientsParams,
-    ) {
-        let Some(ft) = tape else { return };
+    ) -> [Option<LstmGrads>; N] {
         let (t, bi) = (self.batch.steps, self.batch.burn_in);
-        let Some(d_out) = ft.leaf.grad(grads) else {
-            return;
-        };
-        let g = lstm_cpu::backward(&ft.weights, &ft.tape, &host(d_out), bi, t + 1, bi);
-        let (i, h) = (ft.weights.input, ft.weights.hidden);
+        let jobs: Vec<Option<(FusedTape, Vec<f32>)>> = tapes
+            .into_iter()
+            .map(|ft| {
+                let ft = ft?;
+                let d_out = host(ft.leaf.grad(grads)?);
+                Some((ft, d_out))
+            })
+            .collect();
+        let out = parallel_map(&jobs, self.threads, |job| {
+            job.as_ref()
+                .map(|(ft, d_out)| lstm_cpu::backward(&ft.weights, &ft.tape, d_out, bi, t + 1, bi))
+        });
+        out.try_into()
+            .unwrap_or_else(|_| unreachable!("one gradient per LSTM"))
+    }
+
+    /// Registers the weight gradients `g` of `lstm` with the optimiser's `into`.
+    pub(crate) fn register(&self, g: Option<LstmGrads>, lstm: &Lstm, into: &mut GradientsParams) {
+        let Some(g) = g else { return };
+        let (i, h) = (lstm.w_x.dims()[0], lstm.hidden());
         let inner = |v: Vec<f32>, shape: [usize; 2]| tensor(v, shape, &self.device).inner();
         into.register(lstm.w_x.id, inner(g.w_x, [i, 4 * h]));
         into.register(lstm.w_h.id, inner(g.w_h, [h, 4 * h]));

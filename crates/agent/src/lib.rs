@@ -16,6 +16,7 @@
 mod checkpoint;
 mod config;
 mod controller;
+mod cpu_clock;
 mod embedder;
 mod error;
 mod evaluation;
@@ -43,4 +44,4 @@ pub use replay::{Episode, Replay};
 pub use sac::{Learner, UpdateStats};
 pub use task::{EnvError, Environment, Step};
 pub use toy::{PointReach, PointReachParams};
-pub use train::{EnvRole, Outcome, Progress, Trainer};
+pub use train::{EnvRole, Outcome, PhaseTimes, Progress, Trainer};

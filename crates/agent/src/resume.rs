@@ -163,6 +163,7 @@ impl<E: Environment> Trainer<E> {
             pending: Vec::new(),
             recent: Recent(st.recent.into_iter().collect()),
             run_dir: Some(run_dir.to_path_buf()),
+            times: Default::default(),
         })
     }
 }

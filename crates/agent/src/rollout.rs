@@ -11,6 +11,7 @@
 use rand::{Rng, RngExt};
 use rand_chacha::ChaCha8Rng;
 
+use crate::cpu_clock::timed;
 use crate::error::AgentError;
 use crate::policy::{LstmState, PolicySnapshot};
 use crate::replay::Episode;
@@ -45,6 +46,9 @@ pub(crate) struct Finished {
     /// Undiscounted return (sum of the stored `f32` rewards).
     pub(crate) ret: f64,
 }
+
+/// One thread's finished episodes, each with the phase index of its last step.
+type ChunkResult = Result<Vec<(u64, Finished)>, AgentError>;
 
 /// The training environments.
 pub(crate) struct Rollout<E> {
@@ -176,14 +180,15 @@ impl<E: Environment> Rollout<E> {
 
     /// Steps the environments for `n` exploration steps (round-robin order); `first_step` is
     /// the global count before this phase (heatup uses uniform actions while below `heatup`).
-    /// Finished episodes come back in the order they finished in the round-robin sequence.
+    /// Finished episodes come back in the order they finished in the round-robin sequence,
+    /// with the CPU seconds the rollout's threads used (for the phase timers).
     pub(crate) fn collect(
         &mut self,
         policy: &PolicySnapshot,
         n: u64,
         first_step: u64,
         heatup: u64,
-    ) -> Result<Vec<Finished>, AgentError> {
+    ) -> (Result<Vec<Finished>, AgentError>, f64) {
         let plan = PhasePlan {
             n,
             m: self.slots.len() as u64,
@@ -191,42 +196,45 @@ impl<E: Environment> Rollout<E> {
             heatup,
         };
         let per_thread = self.slots.len().div_ceil(self.threads);
-        let mut finished: Vec<(u64, Finished)> = Vec::new();
-        if self.threads == 1 {
-            for (i, slot) in self.slots.iter_mut().enumerate() {
-                finished.extend(slot.collect(policy, i as u64, plan)?);
-            }
+        // the slots of one thread, in order; the CPU time it took
+        let run_chunk = |c: usize, chunk: &mut [Slot<E>]| {
+            timed(|| {
+                let mut out = Vec::new();
+                for (j, slot) in chunk.iter_mut().enumerate() {
+                    let i = (c * per_thread + j) as u64;
+                    out.extend(slot.collect(policy, i, plan)?);
+                }
+                Ok::<_, AgentError>(out)
+            })
+        };
+        let results: Vec<(ChunkResult, f64)> = if self.threads == 1 {
+            vec![run_chunk(0, &mut self.slots)]
         } else {
-            let results: Vec<Result<Vec<(u64, Finished)>, AgentError>> =
-                std::thread::scope(|scope| {
-                    let handles: Vec<_> = self
-                        .slots
-                        .chunks_mut(per_thread)
-                        .enumerate()
-                        .map(|(c, chunk)| {
-                            scope.spawn(move || {
-                                let mut out = Vec::new();
-                                for (j, slot) in chunk.iter_mut().enumerate() {
-                                    let i = (c * per_thread + j) as u64;
-                                    out.extend(slot.collect(policy, i, plan)?);
-                                }
-                                Ok(out)
-                            })
-                        })
-                        .collect();
-                    handles
-                        .into_iter()
-                        .map(|h| {
-                            h.join()
-                                .unwrap_or_else(|p| Err(AgentError::panicked("rollout", p)))
-                        })
-                        .collect()
-                });
-            for r in results {
-                finished.extend(r?);
+            std::thread::scope(|scope| {
+                let handles: Vec<_> = self
+                    .slots
+                    .chunks_mut(per_thread)
+                    .enumerate()
+                    .map(|(c, chunk)| scope.spawn(move || run_chunk(c, chunk)))
+                    .collect();
+                handles
+                    .into_iter()
+                    .map(|h| {
+                        h.join()
+                            .unwrap_or_else(|p| (Err(AgentError::panicked("rollout", p)), 0.0))
+                    })
+                    .collect()
+            })
+        };
+        let cpu = results.iter().map(|r| r.1).sum();
+        let mut finished: Vec<(u64, Finished)> = Vec::new();
+        for (r, _) in results {
+            match r {
+                Ok(f) => finished.extend(f),
+                Err(e) => return (Err(e), cpu),
             }
         }
         finished.sort_by_key(|(index, _)| *index);
-        Ok(finished.into_iter().map(|(_, f)| f).collect())
+        (Ok(finished.into_iter().map(|(_, f)| f).collect()), cpu)
     }
 }

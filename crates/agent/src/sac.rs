@@ -307,11 +307,16 @@ impl Learner {
 
         // 1. embeddings at the head positions B..=B+T, and the policy's actions there
         let emb = Embedder::new(self, batch);
-        let (ep, tape_p) = emb.run(&self.actor.lstm, true);
-        let (e1, tape_1) = emb.run(&self.critics.q1.lstm, true);
-        let (e2, tape_2) = emb.run(&self.critics.q2.lstm, true);
-        let (te1, _) = emb.run(&self.target.q1.lstm, false);
-        let (te2, _) = emb.run(&self.target.q2.lstm, false);
+        let [(ep, tape_p), (e1, tape_1), (e2, tape_2), (te1, _), (te2, _)] = emb.run_all(
+            [
+                &self.actor.lstm,
+                &self.critics.q1.lstm,
+                &self.critics.q2.lstm,
+                &self.target.q1.lstm,
+                &self.target.q2.lstm,
+            ],
+            [true, true, true, false, false],
+        );
         let (mean, log_std) = self.actor.head_forward(ep);
         let (a_pi, logp) = squashed_gaussian(mean, log_std, eps);
 
@@ -362,9 +367,10 @@ impl Learner {
         let mut grads = total.backward();
         let mut critic_grads = GradientsParams::from_module(&mut grads, &self.critics);
         let mut actor_grads = GradientsParams::from_module(&mut grads, &self.actor);
-        emb.backward(tape_p, &self.actor.lstm, &grads, &mut actor_grads);
-        emb.backward(tape_1, &self.critics.q1.lstm, &grads, &mut critic_grads);
-        emb.backward(tape_2, &self.critics.q2.lstm, &grads, &mut critic_grads);
+        let [g_p, g_1, g_2] = emb.backward_all([tape_p, tape_1, tape_2], &grads);
+        emb.register(g_p, &self.actor.lstm, &mut actor_grads);
+        emb.register(g_1, &self.critics.q1.lstm, &mut critic_grads);
+        emb.register(g_2, &self.critics.q2.lstm, &mut critic_grads);
         self.critics = self.critic_opt.step(lr, self.critics.clone(), critic_grads);
         self.actor = self.actor_opt.step(lr, self.actor.clone(), actor_grads);
         self.target = self.critics.polyak(&self.target, self.config.tau as f32);
@@ -711,6 +717,25 @@ mod tests {
                 .iter()
                 .all(|a| a.abs() <= 1.0));
         }
+    }
+
+    #[test]
+    fn learner_thread_count_does_not_change_the_numbers() {
+        let (od, ad) = (3, 2);
+        let replay = tiny_replay(&mut stream_rng(1, 9), od, ad);
+        let run = |threads: usize| {
+            let config = SacConfig {
+                learner_threads: threads,
+                ..tiny_config(true)
+            };
+            let mut l = Learner::new(&config, od, ad).unwrap();
+            let stats: Vec<UpdateStats> =
+                (0..3).map(|_| l.update(&replay, 1e-3).unwrap()).collect();
+            (params(&l), stats)
+        };
+        let one = run(1);
+        assert_eq!(one, run(2));
+        assert_eq!(one, run(5));
     }
 
     #[test]

@@ -28,6 +28,7 @@ use env::MetricsSummary;
 use serde::{Deserialize, Serialize};
 
 use crate::config::SacConfig;
+use crate::cpu_clock::timed;
 use crate::error::AgentError;
 use crate::evaluation::evaluate;
 use crate::logbook::{append_line, metrics_header, metrics_row, progress_row, PROGRESS_HEADER};
@@ -71,6 +72,27 @@ pub struct Progress {
     pub recent_success: Option<f64>,
     /// Figures of the last update.
     pub update: Option<UpdateStats>,
+    /// Where this session's wall time went.
+    pub times: PhaseTimes,
+}
+
+/// Where a session's wall time went, summed over its phases and boundaries (like rapier's
+/// stage counters): whether a run is bound by the rollout or by the learner shows here.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PhaseTimes {
+    /// Phases (collect ‖ learn), s.
+    pub phase_s: f64,
+    /// The rollout's part of the phases (done when its steps are collected), s.
+    pub rollout_s: f64,
+    /// The learner's part of the phases (done when its updates are), s.
+    pub learn_s: f64,
+    /// Boundaries: replay intake, snapshot, evaluation, logging, checkpoints, s.
+    pub boundary_s: f64,
+    /// CPU time of the rollout threads, s (0 where the OS does not report thread times).
+    pub rollout_cpu_s: f64,
+    /// CPU time of the learner's own thread (burn's operations, the replay sampling; not the
+    /// kernel threads it starts), s (0 where unknown).
+    pub learn_cpu_s: f64,
 }
 
 /// How a call to [`Trainer::run`] ended.
@@ -158,6 +180,8 @@ pub struct Trainer<E: Environment> {
     pub(crate) pending: Vec<Finished>,
     pub(crate) recent: Recent,
     pub(crate) run_dir: Option<PathBuf>,
+    /// This session's timers (not checkpointed).
+    pub(crate) times: PhaseTimes,
 }
 
 /// Wall-clock bookkeeping of one call to [`Trainer::run`] (rates are per session).
@@ -207,6 +231,7 @@ impl<E: Environment> Trainer<E> {
             pending: Vec::new(),
             recent: Recent::default(),
             run_dir: run_dir.map(Path::to_path_buf),
+            times: PhaseTimes::default(),
         })
     }
 
@@ -234,8 +259,10 @@ impl<E: Environment> Trainer<E> {
             wall0: self.counters.wall_s,
         };
         let mut last_update = None;
+        self.times = PhaseTimes::default();
         loop {
             // boundary: last phase's episodes in, a snapshot, evaluation and checkpoint if due
+            let boundary = Instant::now();
             self.admit_pending()?;
             self.counters.wall_s = session.wall0 + session.start.elapsed().as_secs_f64();
             let snapshot = self.learner.snapshot();
@@ -243,6 +270,7 @@ impl<E: Environment> Trainer<E> {
             let eval = self.evaluate_if_due(&snapshot, finished)?;
             let stopping = stop.load(Ordering::SeqCst);
             self.checkpoint_if_due(finished || stopping)?;
+            self.times.boundary_s += boundary.elapsed().as_secs_f64();
             progress(&self.progress(&session, eval, &last_update));
             if finished {
                 return Ok(Outcome::Finished);
@@ -346,6 +374,7 @@ impl<E: Environment> Trainer<E> {
             recent_return: self.recent.mean_return(),
             recent_success: self.recent.success(),
             update: last_update.clone(),
+            times: self.times,
         }
     }
 
@@ -357,22 +386,37 @@ impl<E: Environment> Trainer<E> {
         let owed = self.updates_owed();
         let lr = self.config.lr_at(first);
         let heatup = self.config.heatup_steps;
-        let (collected, learned) = if self.config.parallel {
-            let rollout = &mut self.rollout;
-            let learner = &mut self.learner;
-            let replay = &self.replay;
-            std::thread::scope(|scope| {
-                let worker = scope.spawn(|| rollout.collect(snapshot, n, first, heatup));
-                let learned = learn(learner, replay, owed, lr);
-                let collected = worker
-                    .join()
-                    .unwrap_or_else(|p| Err(AgentError::panicked("rollout", p)));
-                (collected, learned)
-            })
-        } else {
-            let collected = self.rollout.collect(snapshot, n, first, heatup);
-            (collected, learn(&mut self.learner, &self.replay, owed, lr))
-        };
+        let start = Instant::now();
+        let (collected, learned, rollout_s, learn_s, rollout_cpu_s, learn_cpu_s) =
+            if self.config.parallel {
+                let rollout = &mut self.rollout;
+                let learner = &mut self.learner;
+                let replay = &self.replay;
+                std::thread::scope(|scope| {
+                    let worker = scope.spawn(|| {
+                        let (c, cpu) = rollout.collect(snapshot, n, first, heatup);
+                        (c, start.elapsed().as_secs_f64(), cpu)
+                    });
+                    let (learned, learn_cpu) = timed(|| learn(learner, replay, owed, lr));
+                    let learn_s = start.elapsed().as_secs_f64();
+                    let (collected, rollout_s, cpu) = worker
+                        .join()
+                        .unwrap_or_else(|p| (Err(AgentError::panicked("rollout", p)), 0.0, 0.0));
+                    (collected, learned, rollout_s, learn_s, cpu, learn_cpu)
+                })
+            } else {
+                let (collected, cpu) = self.rollout.collect(snapshot, n, first, heatup);
+                let rollout_s = start.elapsed().as_secs_f64();
+                let (learned, learn_cpu) =
+                    timed(|| learn(&mut self.learner, &self.replay, owed, lr));
+                let learn_s = start.elapsed().as_secs_f64() - rollout_s;
+                (collected, learned, rollout_s, learn_s, cpu, learn_cpu)
+            };
+        self.times.rollout_cpu_s += rollout_cpu_s;
+        self.times.learn_cpu_s += learn_cpu_s;
+        self.times.phase_s += start.elapsed().as_secs_f64();
+        self.times.rollout_s += rollout_s;
+        self.times.learn_s += learn_s;
         let collected = collected?;
         let learned = learned?;
         if let (Some(stats), Some(dir)) = (&learned, &self.run_dir) {

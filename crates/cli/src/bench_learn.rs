@@ -50,6 +50,17 @@ pub struct LearnArgs {
     /// Also time each preset with burn's tensor-operation LSTM instead of the fused kernel.
     #[arg(long)]
     pub compare_burn_lstm: bool,
+    /// Threads of the learner's kernels (default: the preset's `learner_threads`).
+    #[arg(long)]
+    pub learner_threads: Option<usize>,
+}
+
+/// The 1-minute load average (Linux /proc/loadavg; `?` elsewhere).
+pub fn load_average() -> String {
+    std::fs::read_to_string("/proc/loadavg")
+        .ok()
+        .and_then(|s| s.split_whitespace().next().map(str::to_string))
+        .unwrap_or_else(|| "?".into())
 }
 
 /// CPU seconds used by this process so far (Linux /proc; `None` elsewhere).
@@ -64,8 +75,10 @@ fn process_cpu_s() -> Option<f64> {
 /// Run `endonav bench learn`.
 pub fn run_learn(args: LearnArgs) -> Result<ExitCode> {
     println!(
-        "updates per second, one learner thread (burn-flex), obs_dim {}, action_dim 4",
-        args.obs_dim
+        "updates per second (burn-flex on one thread, the fused LSTM kernels on the preset's \
+         learner_threads), obs_dim {}, action_dim 4; load {}",
+        args.obs_dim,
+        load_average()
     );
     println!(
         "{:<7} {:<6} {:>5} {:>14} {:>6} {:>9} {:>10} {:>10} {:>9}",
@@ -89,6 +102,7 @@ pub fn run_learn(args: LearnArgs) -> Result<ExitCode> {
         for fused in variants {
             let config = SacConfig {
                 fused_lstm: fused,
+                learner_threads: args.learner_threads.unwrap_or(base.learner_threads),
                 ..base.clone()
             };
             let n = if config.lstm_units >= 256 && config.compute == Compute::Cpu {
@@ -173,12 +187,64 @@ pub struct TrainArgs {
     /// or `toy` (no simulator cost: the learner's ceiling).
     #[arg(long, value_enum, default_value_t = crate::train::EnvKind::Nav)]
     pub task: crate::train::EnvKind,
+    /// Override the preset's update-to-data ratio (`updates_per_step`).
+    #[arg(long)]
+    pub updates_per_step: Option<f64>,
+    /// Override the preset's batch size (sequences per update).
+    #[arg(long)]
+    pub batch_size: Option<usize>,
+    /// Override the preset's trained steps per sequence.
+    #[arg(long)]
+    pub sequence_steps: Option<usize>,
+    /// Override the preset's burn-in steps per sequence.
+    #[arg(long)]
+    pub burn_in_steps: Option<usize>,
+    /// Override the preset's number of training environments.
+    #[arg(long)]
+    pub n_envs: Option<usize>,
+    /// Override the preset's exploration steps per phase.
+    #[arg(long)]
+    pub phase_steps: Option<u64>,
+    /// Override the preset's rollout threads.
+    #[arg(long)]
+    pub rollout_threads: Option<usize>,
+    /// Override the preset's learner kernel threads.
+    #[arg(long)]
+    pub learner_threads: Option<usize>,
+}
+
+impl TrainArgs {
+    /// The preset with this command's overrides, shortened for timing.
+    fn config(&self) -> Result<SacConfig> {
+        let mut c = preset(&self.preset)?;
+        macro_rules! set {
+            ($($field:ident),*) => {$(if let Some(v) = self.$field { c.$field = v; })*};
+        }
+        set!(
+            updates_per_step,
+            batch_size,
+            sequence_steps,
+            burn_in_steps,
+            n_envs,
+            phase_steps,
+            rollout_threads,
+            learner_threads
+        );
+        c.heatup_steps = c.heatup_steps.min(2_000);
+        c.total_steps = c.heatup_steps + self.steps;
+        c.eval_every_steps = 0;
+        c.eval_episodes = 1;
+        c.checkpoint_every_steps = 0;
+        c.validate("bench train".as_ref())?;
+        Ok(c)
+    }
 }
 
 /// Run `endonav bench train`: end-to-end exploration steps per second with the rollout worker
 /// and the learner both busy (on the toy task the simulator costs nothing, so that figure is
 /// the learner's ceiling).
 pub fn run_train(args: TrainArgs) -> Result<ExitCode> {
+    let config = args.config()?;
     match args.task {
         crate::train::EnvKind::Nav => {
             let spec = crate::train::EnvSpec::new(
@@ -187,50 +253,90 @@ pub fn run_train(args: TrainArgs) -> Result<ExitCode> {
                 crate::train::TargetsArg::Exp1,
                 env::RewardKind::R1,
             );
-            let config = preset(&args.preset)?;
             let make = crate::train::nav_factory(&spec, config.eval_seed)?;
-            bench_train_with(&args, make, "navigation task, vasc01, physics")
+            bench_train_with(&args, &config, make, "navigation task, vasc01, physics")
         }
         _ => {
             let make = |_: EnvRole| -> Result<PointReach, agent::EnvError> {
                 Ok(PointReach::new(PointReachParams::default()))
             };
-            bench_train_with(&args, make, "toy task")
+            bench_train_with(&args, &config, make, "toy task")
         }
     }
 }
 
 fn bench_train_with<E: agent::Environment>(
     args: &TrainArgs,
+    config: &SacConfig,
     make: impl FnMut(EnvRole) -> Result<E, agent::EnvError>,
     task: &str,
 ) -> Result<ExitCode> {
-    let mut config = preset(&args.preset)?;
-    config.heatup_steps = config.heatup_steps.min(2_000);
-    config.total_steps = config.heatup_steps + args.steps;
-    config.eval_every_steps = 0;
-    config.eval_episodes = 1;
-    config.checkpoint_every_steps = 0;
-    let mut trainer = Trainer::new(&config, make, None)?;
-    let mut mark: Option<(Instant, u64, u64)> = None;
-    let mut last = (0u64, 0u64);
+    let mut trainer = Trainer::new(config, make, None)?;
+    let mut mark: Option<(Instant, Option<f64>, agent::Progress)> = None;
+    let mut last = agent::Progress::default();
     trainer.run(&AtomicBool::new(false), &mut |p| {
         if mark.is_none() && p.steps >= config.heatup_steps {
-            mark = Some((Instant::now(), p.steps, p.updates));
+            mark = Some((Instant::now(), process_cpu_s(), p.clone()));
         }
-        last = (p.steps, p.updates);
+        last = p.clone();
     })?;
-    let Some((t0, s0, u0)) = mark else {
+    let Some((t0, cpu0, p0)) = mark else {
         bail!("no steps after heatup")
     };
     let dt = t0.elapsed().as_secs_f64();
+    let process_cpu = cpu0.zip(process_cpu_s()).map(|(a, b)| b - a);
+    let (steps, updates) = (last.steps - p0.steps, last.updates - p0.updates);
+    let per_k = |s: f64| s * 1e3 / steps.max(1) as f64;
+    let (t1, t0s) = (&last.times, &p0.times);
+    let rollout_cpu = t1.rollout_cpu_s - t0s.rollout_cpu_s;
+    let window = if config.whole_episodes {
+        "whole episodes".to_string()
+    } else {
+        format!("{}+{}", config.burn_in_steps, config.sequence_steps)
+    };
     println!(
-        "bench train (preset {}, {task}, parallel {}, {} envs): {:.0} exploration steps/s, {:.1} updates/s after heatup",
+        "bench train (preset {}, {task}; {:.3} updates/step, batch {} x {window}, {} envs, \
+         phase {} steps, rollout threads {}, learner threads {}, parallel {}; load {}):",
         args.preset,
-        config.parallel,
+        config.updates_per_step,
+        config.batch_size,
         config.n_envs,
-        (last.0 - s0) as f64 / dt,
-        (last.1 - u0) as f64 / dt
+        config.phase_steps,
+        config.rollout_threads,
+        config.learner_threads,
+        config.parallel,
+        load_average()
     );
+    println!(
+        "  {:.0} exploration steps/s, {:.1} updates/s after heatup ({steps} steps, {updates} \
+         updates in {dt:.1} s, {} cores busy)",
+        steps as f64 / dt,
+        updates as f64 / dt,
+        process_cpu.map_or("?".into(), |c| format!("{:.2}", c / dt)),
+    );
+    println!(
+        "  per 1 000 steps, wall: rollout {:.2} s, learner {:.2} s, phase {:.2} s, boundaries \
+         {:.2} s",
+        per_k(t1.rollout_s - t0s.rollout_s),
+        per_k(t1.learn_s - t0s.learn_s),
+        per_k(t1.phase_s - t0s.phase_s),
+        per_k(t1.boundary_s - t0s.boundary_s),
+    );
+    if let Some(cpu) = process_cpu.filter(|_| rollout_cpu > 0.0) {
+        let learner_main = t1.learn_cpu_s - t0s.learn_cpu_s;
+        let kernels = cpu - rollout_cpu - learner_main;
+        // with two free cores: all the CPU work over two cores, and at least the learner's
+        // own thread (its burn operations run there, one after the other)
+        let ceiling = (2.0 * steps as f64 / cpu).min(steps as f64 / learner_main.max(1e-9));
+        println!(
+            "  per 1 000 steps, CPU: rollout {:.2} s, learner thread {:.2} s, its kernel threads \
+             and the rest {:.2} s ({:.1} ms CPU per update); two free cores would allow at most \
+             {ceiling:.0} steps/s",
+            per_k(rollout_cpu),
+            per_k(learner_main),
+            per_k(kernels),
+            (cpu - rollout_cpu) * 1e3 / updates.max(1) as f64,
+        );
+    }
     Ok(ExitCode::SUCCESS)
 }

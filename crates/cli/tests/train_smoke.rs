@@ -201,3 +201,66 @@ fn nav_run_on_the_mechanics_and_eval_of_its_checkpoint_agree() {
     assert!(!out.status.success());
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// Two `endonav train` runs of one short configuration on the navigation task (the device
+/// mechanics) agree bit for bit, the second on other thread counts: the figures of a run
+/// depend on its seed and settings, not on how its threads were scheduled.
+#[test]
+fn two_nav_runs_of_one_config_agree_exactly() {
+    let dir = std::env::temp_dir().join(format!("endonav-train-twice-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    // 2 environments × 250 steps: the first episodes end at the 200-step limit, so the last
+    // phases learn (progress.csv has rows)
+    let base = "seed = 4\ntotal_steps = 500\nn_envs = 2\nphase_steps = 50\nheatup_steps = 100\n\
+                updates_per_step = 0.2\nlstm_units = 8\nhidden = [16]\nbatch_size = 4\n\
+                sequence_steps = 4\nburn_in_steps = 2\neval_every_steps = 250\neval_episodes = 3\n\
+                checkpoint_every_steps = 0\n";
+    let mut runs = Vec::new();
+    for (tag, threads) in [
+        ("a", ""),
+        ("b", "rollout_threads = 3\nlearner_threads = 1\n"),
+    ] {
+        let config = dir.join(format!("{tag}.toml"));
+        std::fs::write(&config, format!("{base}{threads}")).unwrap();
+        let run = dir.join(tag);
+        let out = endonav()
+            .args(["train", "--env", "nav", "--no-final-table", "--config"])
+            .arg(&config)
+            .arg("--out")
+            .arg(&run)
+            .output()
+            .unwrap();
+        assert_success(&out);
+        runs.push(run);
+    }
+    for f in ["metrics.csv", "progress.csv"] {
+        let strip = |run: &std::path::Path| {
+            let (header, rows) = read_csv(&run.join(f));
+            let wall = header.iter().position(|h| h == "wall_s").unwrap();
+            rows.into_iter()
+                .map(|mut r| {
+                    r.remove(wall);
+                    r
+                })
+                .collect::<Vec<_>>()
+        };
+        let (a, b) = (strip(&runs[0]), strip(&runs[1]));
+        assert!(!a.is_empty(), "{f} has rows");
+        assert_eq!(a, b, "{f} differs between the two runs");
+    }
+    // and the best policies act the same (their files differ only in the saved thread counts)
+    let eval = |run: &std::path::Path| {
+        let out = endonav()
+            .args(["eval", "--checkpoint"])
+            .arg(run.join("best"))
+            .args(["--episodes", "3", "--json"])
+            .output()
+            .unwrap();
+        assert_success(&out);
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        v["overall"].clone()
+    };
+    assert_eq!(eval(&runs[0]), eval(&runs[1]));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
