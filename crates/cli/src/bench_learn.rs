@@ -185,8 +185,8 @@ pub struct TrainArgs {
     pub steps: u64,
     /// The task: `nav` (vasc01, experiment-1 training targets, reward R1, device mechanics)
     /// or `toy` (no simulator cost: the learner's ceiling).
-    #[arg(long, value_enum, default_value_t = crate::train::EnvKind::Nav)]
-    pub task: crate::train::EnvKind,
+    #[arg(long, default_value = "nav", value_parser = crate::common::parse_env_kind)]
+    pub task: agent::EnvKind,
     /// Override the preset's update-to-data ratio (`updates_per_step`).
     #[arg(long)]
     pub updates_per_step: Option<f64>,
@@ -246,14 +246,24 @@ impl TrainArgs {
 pub fn run_train(args: TrainArgs) -> Result<ExitCode> {
     let config = args.config()?;
     match args.task {
-        crate::train::EnvKind::Nav => {
-            let spec = crate::train::EnvSpec::new(
-                crate::train::EnvKind::Nav,
-                &["vasc01".to_string()],
-                crate::train::TargetsArg::Exp1,
-                env::RewardKind::R1,
+        agent::EnvKind::Nav => {
+            let (train, eval) = crate::common::TargetsArg::Exp1.train_and_eval();
+            let base = env::EnvParams {
+                cases: vec!["vasc01".to_string()],
+                reward: env::RewardKind::R1,
+                ..env::EnvParams::default()
+            };
+            let spec = agent::EnvSpec::nav(
+                env::EnvParams {
+                    targets: train,
+                    ..base.clone()
+                },
+                env::EnvParams {
+                    targets: eval,
+                    ..base
+                },
             );
-            let make = crate::train::nav_factory(&spec, config.eval_seed)?;
+            let make = agent::nav_factory(&spec, config.eval_seed)?;
             bench_train_with(&args, &config, make, "navigation task, vasc01, physics")
         }
         _ => {
