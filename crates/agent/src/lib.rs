@@ -18,6 +18,7 @@
 mod checkpoint;
 mod config;
 mod controller;
+mod cpu_clock;
 mod embedder;
 mod error;
 mod evaluation;
@@ -49,4 +50,4 @@ pub use run_task::{
 pub use sac::{Learner, UpdateStats};
 pub use task::{EnvError, Environment, Step};
 pub use toy::{PointReach, PointReachParams};
-pub use train::{EnvRole, Outcome, Progress, Trainer};
+pub use train::{EnvRole, Outcome, PhaseTimes, Progress, Trainer};
