@@ -52,7 +52,11 @@ pub use lumen::{
     TubeLumen, TubeLumenParams, WallSample,
 };
 pub use mesh::TriMesh;
-pub use morphometry::{morphometry, tortuosity, Morphometry, ANGLE_CHORD_MM};
+pub use morphometry::{
+    angle_deg, morphometry, side_morphometry, tortuosity, Distribution, Morphometry, Polyline,
+    SideMorphometry, ANGLE_CHORD_MM, BEND_GAP_MM, BEND_LIMB_MM, DISTAL_ICA_MM, SIPHON_SEARCH_MM,
+    TAKEOFF_CHORDS_MM, TERMINUS_RADIUS_OFFSET_MM, TURN_WINDOW_MM,
+};
 pub use paths::{CenterlinePath, DistanceField, PathGraph};
 pub use render::{render_case, Projection, RenderOptions};
 pub use tree::{

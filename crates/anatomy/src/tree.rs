@@ -96,7 +96,8 @@ impl Artery {
     }
 }
 
-/// Named segments of the ICA (Bouthillier's scheme, condensed to the four the paper's task crosses).
+/// Named segments of the ICA (Bouthillier's scheme, condensed to the five the paper's task
+/// crosses).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum IcaSegment {
@@ -104,8 +105,12 @@ pub enum IcaSegment {
     Cervical,
     /// C2: in the petrous bone, with its genu.
     Petrous,
-    /// C3–C4 (with C5 clinoid): the cavernous siphon.
+    /// C3–C4: the lacerum and cavernous segments of the siphon, up to its genu.
     Cavernous,
+    /// C5: the clinoid segment, between the cavernous genu (C4 bend) and the bend into the
+    /// ophthalmic segment (C5 bend). Cases made before this variant existed count it as
+    /// part of the cavernous segment.
+    Clinoid,
     /// C6–C7: ophthalmic and communicating segments up to the terminus.
     Supraclinoid,
 }

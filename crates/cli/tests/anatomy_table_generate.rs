@@ -44,8 +44,40 @@ fn table_json_has_the_issue_keys_and_matches_table1() {
             );
         }
     }
+    // The device-relevant measures, both sides, under their documented keys.
+    for row in &rows {
+        for side in ["r", "l"] {
+            for key in [
+                "mca_takeoff_3mm_deg",
+                "mca_takeoff_5mm_deg",
+                "aca_takeoff_3mm_deg",
+                "aca_takeoff_5mm_deg",
+                "max_turn_10mm_deg",
+                "max_turn_from_terminus_mm",
+                "c4_bend_deg",
+                "terminus_radius_ratio",
+            ] {
+                let v = row[format!("{side}_{key}")].as_f64();
+                assert!(
+                    v.is_some_and(f64::is_finite),
+                    "{}: {side}_{key} = {:?}",
+                    row["case"],
+                    row[format!("{side}_{key}")]
+                );
+            }
+        }
+    }
     let (ok, text, _) = endonav(&["anatomy", "table"]);
     assert!(ok && text.contains("vasc12") && text.contains("largest deviation"));
+    assert!(text.contains("What the devices feel") && text.contains("C4 bend"));
+    // Any case, without the paper's columns.
+    let (ok, out, err) = endonav(&["anatomy", "table", "--case", "vasc03", "--json"]);
+    assert!(ok, "{err}");
+    let rows: Vec<serde_json::Value> = serde_json::from_str(&out).unwrap();
+    assert_eq!(rows.len(), 1);
+    assert!(rows[0].get("paper").is_none() && rows[0]["r_c4_bend_deg"].is_number());
+    let (ok, _, err) = endonav(&["anatomy", "table", "--case", "no-such-case"]);
+    assert!(!ok && err.contains("no-such-case"), "{err}");
 }
 
 #[test]

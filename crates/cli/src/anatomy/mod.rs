@@ -13,7 +13,8 @@ mod table;
 /// Anatomy subcommands.
 #[derive(Subcommand, Debug)]
 pub enum AnatomyCmd {
-    /// Print Table 1 (ICA tortuosity, ICA/MCA radii) computed from the built-in cases' geometry.
+    /// Print Table 1 (ICA tortuosity, ICA/MCA radii) and the terminus/siphon morphometry,
+    /// measured from the built-in (or given) cases' geometry.
     Table(table::Args),
     /// Generate a cerebral vasculature from a seed (optionally aiming at given morphometry).
     Generate(generate::Args),

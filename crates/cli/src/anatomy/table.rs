@@ -1,21 +1,31 @@
-//! `endonav anatomy table`: the paper's Table 1, measured from the built-in cases' geometry.
+//! `endonav anatomy table`: the paper's Table 1 and the geometry the devices feel, measured
+//! from the built-in cases' (or any given cases') centerlines.
 //!
 //! Every number printed is computed from the centerlines (`anatomy::morphometry`); the
-//! paper's values are shown beside them with the deviation, so a reader sees the match.
+//! paper's values are shown beside them with the deviation, and the device-relevant measures
+//! (take-off angles on 3/5 mm chords, the siphon's tightest turn and C4/C5 bends, the
+//! terminus radius ratio, the M1 length) are summarised against the literature. The keys of
+//! `--json` are documented in docs/anatomy.md.
 
 use std::process::ExitCode;
 
-use ::anatomy::{builtin_case, morphometry, Morphometry, BUILTIN_SPECS};
+use ::anatomy::{builtin_case, morphometry, Distribution, Morphometry, Side, BUILTIN_SPECS};
 use serde::Serialize;
+
+use crate::common::load_case;
 
 /// Arguments.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// Print a JSON array (one object per case: `case`, `rica_tortuosity`,
-    /// `lica_tortuosity`, `rica_radius_mm`, `rmca_radius_mm`, `lica_radius_mm`,
-    /// `lmca_radius_mm`, plus extra measures, the split and the paper's values).
+    /// Print a JSON array (one object per case: `case`, `rica_tortuosity`, …, the
+    /// device-relevant measures with `r_`/`l_` prefixes, and for built-in cases the split
+    /// and the paper's values; keys in docs/anatomy.md).
     #[arg(long)]
     pub json: bool,
+    /// Measure these cases instead of the built-ins (built-in names or case JSON files;
+    /// repeat the flag or separate with commas).
+    #[arg(long = "case", value_delimiter = ',')]
+    pub cases: Vec<String>,
 }
 
 /// The paper's six Table 1 values for one case.
@@ -29,13 +39,16 @@ struct Paper {
     lmca_radius_mm: f64,
 }
 
-/// One JSON row: the measured morphometry (flattened), the split and the paper's values.
+/// One JSON row: the measured morphometry (flattened), and for built-ins the split and the
+/// paper's values.
 #[derive(Serialize)]
 struct Row {
     #[serde(flatten)]
     measured: Morphometry,
-    split: &'static str,
-    paper: Paper,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    split: Option<&'static str>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    paper: Option<Paper>,
 }
 
 /// The six measured values in Table 1 order; a missing value (a case without that vessel)
@@ -52,31 +65,120 @@ fn measured(m: &Morphometry) -> [f64; 6] {
     .map(|v| v.unwrap_or(f64::NAN))
 }
 
+/// A device-relevant measure: its column title, how to read it from one side, and the
+/// literature's value for the summary (text, with its source in docs/anatomy.md).
+struct Measure {
+    title: &'static str,
+    get: fn(&::anatomy::SideMorphometry) -> Option<f64>,
+    literature: &'static str,
+}
+
+const MEASURES: [Measure; 9] = [
+    Measure {
+        title: "MCA 3mm",
+        get: |s| s.mca_takeoff_3mm_deg,
+        literature: "44 ± 9°",
+    },
+    Measure {
+        title: "MCA 5mm",
+        get: |s| s.mca_takeoff_5mm_deg,
+        literature: "44 ± 9°",
+    },
+    Measure {
+        title: "ACA 3mm",
+        get: |s| s.aca_takeoff_3mm_deg,
+        literature: "≈ 100 ± 11°",
+    },
+    Measure {
+        title: "ACA 5mm",
+        get: |s| s.aca_takeoff_5mm_deg,
+        literature: "≈ 100 ± 11°",
+    },
+    Measure {
+        title: "turn 10mm",
+        get: |s| s.max_turn_10mm_deg,
+        literature: "tight loops 95–110°",
+    },
+    Measure {
+        title: "C4 bend",
+        get: |s| s.c4_bend_deg,
+        literature: "87 ± 17°",
+    },
+    Measure {
+        title: "C5 bend",
+        get: |s| s.c5_bend_deg,
+        literature: "49 ± 16°",
+    },
+    Measure {
+        title: "ICA/M1 r",
+        get: |s| s.terminus_radius_ratio,
+        literature: "1.16 (2.9 / 2.5 mm)",
+    },
+    Measure {
+        title: "M1 mm",
+        get: |s| s.m1_length_mm,
+        literature: "22.5 ± 8.1 mm",
+    },
+];
+
 /// Run it.
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let mut rows = Vec::new();
-    for s in &BUILTIN_SPECS {
-        let case = builtin_case(s.name)?;
-        rows.push(Row {
-            measured: morphometry(&case),
-            split: if s.test { "test" } else { "train" },
-            paper: Paper {
-                rica_tortuosity: s.rica_tortuosity,
-                lica_tortuosity: s.lica_tortuosity,
-                rica_radius_mm: s.rica_radius_mm,
-                rmca_radius_mm: s.rmca_radius_mm,
-                lica_radius_mm: s.lica_radius_mm,
-                lmca_radius_mm: s.lmca_radius_mm,
-            },
-        });
+    if args.cases.is_empty() {
+        for s in &BUILTIN_SPECS {
+            let case = builtin_case(s.name)?;
+            rows.push(Row {
+                measured: morphometry(&case),
+                split: Some(if s.test { "test" } else { "train" }),
+                paper: Some(Paper {
+                    rica_tortuosity: s.rica_tortuosity,
+                    lica_tortuosity: s.lica_tortuosity,
+                    rica_radius_mm: s.rica_radius_mm,
+                    rmca_radius_mm: s.rmca_radius_mm,
+                    lica_radius_mm: s.lica_radius_mm,
+                    lmca_radius_mm: s.lmca_radius_mm,
+                }),
+            });
+        }
+    } else {
+        for name in &args.cases {
+            let case = load_case(name)?;
+            rows.push(Row {
+                measured: morphometry(&case),
+                split: None,
+                paper: None,
+            });
+        }
     }
     if args.json {
         println!("{}", serde_json::to_string_pretty(&rows)?);
         return Ok(ExitCode::SUCCESS);
     }
-    println!("Table 1: vasculature characteristics, measured from the built-in cases' centerlines");
+    print_table1(&rows);
+    println!();
+    print_device_measures(&rows);
+    Ok(ExitCode::SUCCESS)
+}
+
+fn print_table1(rows: &[Row]) {
+    let builtin = rows.iter().all(|r| r.paper.is_some());
+    println!("Table 1: vasculature characteristics, measured from the centerlines");
     println!("(tortuosity = ICA centerline length / distance between its end points; radii at origin, mm)");
     println!();
+    if !builtin {
+        println!(
+            "{:<14} | {:>9} {:>9} {:>7} {:>7} {:>7} {:>7}",
+            "case", "RICA tort", "LICA tort", "RICA r", "RMCA r", "LICA r", "LMCA r"
+        );
+        for row in rows {
+            let m = measured(&row.measured);
+            println!(
+                "{:<14} | {:>9.4} {:>9.4} {:>7.3} {:>7.3} {:>7.3} {:>7.3}",
+                row.measured.case, m[0], m[1], m[2], m[3], m[4], m[5]
+            );
+        }
+        return;
+    }
     println!(
         "{:<14} | {:<57} | {:<41} | deviation",
         "", "measured from the geometry", "paper"
@@ -87,9 +189,9 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         "RICA t", "LICA t", "RICA r", "RMCA r", "LICA r", "LMCA r", "max|Δt|", "max|Δr|"
     );
     let (mut worst_t, mut worst_r) = (0.0f64, 0.0f64);
-    for row in &rows {
+    for row in rows {
         let m = measured(&row.measured);
-        let p = &row.paper;
+        let p = row.paper.as_ref().expect("built-in rows carry the paper's values");
         let paper = [
             p.rica_tortuosity,
             p.lica_tortuosity,
@@ -106,7 +208,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         worst_r = worst_r.max(dr);
         println!(
             "{:<8} {:<5} | {:>9.4} {:>9.4} {:>7.3} {:>7.3} {:>7.3} {:>7.3} | {:>6.2} {:>6.2} {:>6.2} {:>6.2} {:>6.2} {:>6.2} | {:>8.5} {:>5.2} %",
-            row.measured.case, row.split, m[0], m[1], m[2], m[3], m[4], m[5],
+            row.measured.case, row.split.unwrap_or(""), m[0], m[1], m[2], m[3], m[4], m[5],
             paper[0], paper[1], paper[2], paper[3], paper[4], paper[5], dt, 100.0 * dr
         );
     }
@@ -115,5 +217,59 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         "largest deviation from the paper: tortuosity {worst_t:.5} (tolerance 0.02), radius {:.2} % (tolerance 5 %)",
         100.0 * worst_r
     );
-    Ok(ExitCode::SUCCESS)
+}
+
+fn print_device_measures(rows: &[Row]) {
+    println!("What the devices feel (degrees unless stated; take-off = ICA's last c mm vs the branch's first c mm;");
+    println!("turn 10mm = largest angle between the two 5 mm halves of any 10 mm of the distal 130 mm of the ICA;");
+    println!("C4/C5 = the bends into and out of the clinoid segment; ICA/M1 r = radii 2 mm either side of the terminus)");
+    println!();
+    print!("{:<14} {:<4}", "case", "side");
+    for m in &MEASURES {
+        print!(" {:>9}", m.title);
+    }
+    println!();
+    let fmt = |v: Option<f64>, title: &str| match v {
+        Some(v) if title.starts_with("ICA/M1") => format!("{v:>9.2}"),
+        Some(v) => format!("{v:>9.1}"),
+        None => format!("{:>9}", "–"),
+    };
+    for row in rows {
+        for side in Side::BOTH {
+            let s = row.measured.side(side);
+            print!("{:<14} {:<4}", row.measured.case, side.letter());
+            for m in &MEASURES {
+                print!(" {}", fmt((m.get)(&s), m.title));
+            }
+            println!();
+        }
+    }
+    println!();
+    println!(
+        "{:<10} | {:>24} | literature",
+        "measure", "these cases: mean ± SD [min, max]"
+    );
+    for m in &MEASURES {
+        let values = rows
+            .iter()
+            .flat_map(|r| Side::BOTH.map(|side| (m.get)(&r.measured.side(side))))
+            .flatten();
+        match Distribution::of(values) {
+            Some(d) => println!(
+                "{:<10} | {:>8.2} ± {:<6.2} [{:.2}, {:.2}] (n {}) | {}",
+                m.title, d.mean, d.sd, d.min, d.max, d.n, m.literature
+            ),
+            None => println!("{:<10} | {:>24} | {}", m.title, "–", m.literature),
+        }
+    }
+    let sides: Vec<_> = rows
+        .iter()
+        .flat_map(|r| Side::BOTH.map(|side| r.measured.side(side).max_turn_10mm_deg))
+        .flatten()
+        .collect();
+    let loops = sides.iter().filter(|t| **t >= 100.0).count();
+    println!(
+        "tight siphon loops (≥ 100° over 10 mm): {loops} of {} sides",
+        sides.len()
+    );
 }
