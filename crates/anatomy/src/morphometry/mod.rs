@@ -535,10 +535,18 @@ mod tests {
     #[test]
     fn takeoff_angles_on_a_planar_terminus_are_exact() {
         let m = side_morphometry(&terminus_tree(44.0, 100.0, 20.0), Side::Left);
-        for got in [m.mca_takeoff_3mm_deg, m.mca_takeoff_5mm_deg, m.ica_mca_angle_deg] {
+        for got in [
+            m.mca_takeoff_3mm_deg,
+            m.mca_takeoff_5mm_deg,
+            m.ica_mca_angle_deg,
+        ] {
             assert!((got.unwrap() - 44.0).abs() < 1e-9, "{got:?}");
         }
-        for got in [m.aca_takeoff_3mm_deg, m.aca_takeoff_5mm_deg, m.ica_aca_angle_deg] {
+        for got in [
+            m.aca_takeoff_3mm_deg,
+            m.aca_takeoff_5mm_deg,
+            m.ica_aca_angle_deg,
+        ] {
             assert!((got.unwrap() - 100.0).abs() < 1e-9, "{got:?}");
         }
         assert!((m.mca_aca_angle_deg.unwrap() - 144.0).abs() < 1e-9);
@@ -625,7 +633,10 @@ mod tests {
         // With a cavernous mark the search starts 5 mm before it: a mark beyond the genu
         // leaves only the distal corner.
         let arcs = ica.arc_lengths_mm();
-        let k = arcs.iter().position(|s| *s > arcs.last().unwrap() - 24.0).unwrap();
+        let k = arcs
+            .iter()
+            .position(|s| *s > arcs.last().unwrap() - 24.0)
+            .unwrap();
         ica.segments = vec![SegmentMark {
             segment: IcaSegment::Cavernous,
             start_point: k,

@@ -191,7 +191,10 @@ fn print_table1(rows: &[Row]) {
     let (mut worst_t, mut worst_r) = (0.0f64, 0.0f64);
     for row in rows {
         let m = measured(&row.measured);
-        let p = row.paper.as_ref().expect("built-in rows carry the paper's values");
+        let p = row
+            .paper
+            .as_ref()
+            .expect("built-in rows carry the paper's values");
         let paper = [
             p.rica_tortuosity,
             p.lica_tortuosity,
