@@ -10,6 +10,7 @@
 //!   [`PolicyController`] runs it as an `env::Controller`.
 //! - [`EnvSpec`]: the task of a run (`env.toml`) and the environments built from it
 //!   ([`nav_factory`], [`toy_factory`]; evaluation on `env::evaluation`'s schedule).
+//! - [`irl`]: maximum-entropy IRL reward networks from demonstrations (R2, R3, R5, R6).
 //!
 //! Invariant: a run's numbers depend only on its configuration (seed included), its task and
 //! the CPU's instruction set, never on thread timing or load (see `train.rs`).
@@ -22,6 +23,7 @@ mod cpu_clock;
 mod embedder;
 mod error;
 mod evaluation;
+pub mod irl;
 mod logbook;
 mod lstm_cpu;
 mod nav;
