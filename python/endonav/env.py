@@ -24,7 +24,8 @@ _TARGET_PRESETS = ("all", "experiment1_train", "experiment1_eval")
 
 
 def _overrides(
-    cases, side, reward, augmentation, targets, max_steps, force_threshold_n, irl_models, params
+    cases, side, reward, augmentation, targets, max_steps, force_threshold_n, irl_models,
+    physics, params
 ) -> dict:
     """The keyword arguments as `EnvParams` overrides (TOML key names and units)."""
     o: dict = {}
@@ -89,6 +90,12 @@ def _overrides(
         o["irl_models"] = {
             k: (None if v is None else os.fspath(v)) for k, v in irl_models.items()
         }
+    if physics is not None:
+        if not isinstance(physics, dict):
+            raise _endonav.EndonavError(
+                "physics must be a dict of physics settings (the [physics] table of a task "
+                "file: preset, friction, guidewire, catheter, mesh, solver, ...)")
+        o["physics"] = dict(physics)
     if params:
         for k, v in params.items():
             if k in o and isinstance(o[k], dict) and isinstance(v, dict):
@@ -132,7 +139,11 @@ class CerebralMTEnv(gym.Env):
             wrapper on top (which does not fill ``truncation_reason``).
         force_threshold_n: R4–R6's force threshold, N (default 0.85; ``endonav demo stats``
             prints the one the paper's rule gives for a demonstration set).
-        config: path to an env TOML file (as for the ``endonav`` CLI); keywords override it.
+        physics: dict of device-mechanics settings, the ``[physics]`` table of a task file:
+            ``preset`` (a scene, e.g. ``"steve-dualdevice"``), ``friction``, ``guidewire`` /
+            ``catheter`` (a device preset name or every field), ``mesh``, ``solver``, ...;
+            unset fields come from the preset (``paper`` by default). See docs/devices.md.
+        config: path to a task TOML file (as ``endonav ... --task``); keywords override it.
         params: dict of further ``EnvParams`` fields (TOML names and units).
         render_mode: ``None`` or ``"rgb_array"``; render_width: image width, px.
     """
@@ -151,6 +162,7 @@ class CerebralMTEnv(gym.Env):
         max_episode_steps: Optional[int] = None,
         force_threshold_n: Optional[float] = None,
         irl_models: Optional[dict] = None,
+        physics: Optional[dict] = None,
         config: Optional[Union[str, os.PathLike]] = None,
         params: Optional[dict] = None,
         render_mode: Optional[str] = None,
@@ -171,7 +183,7 @@ class CerebralMTEnv(gym.Env):
                 toml_text = f.read()
         overrides = _overrides(
             cases, side, reward, augmentation, targets, max_steps, force_threshold_n,
-            irl_models, params
+            irl_models, physics, params
         )
         self._core = _endonav.Core(toml_text, json.dumps(overrides))
         self.render_mode = render_mode

@@ -19,6 +19,7 @@
 mod checkpoint;
 mod config;
 mod controller;
+mod cpu_clock;
 mod embedder;
 mod error;
 mod evaluation;
@@ -51,4 +52,4 @@ pub use run_task::{
 pub use sac::{Learner, UpdateStats};
 pub use task::{EnvError, Environment, Step};
 pub use toy::{PointReach, PointReachParams};
-pub use train::{EnvRole, Outcome, Progress, Trainer};
+pub use train::{EnvRole, Outcome, PhaseTimes, Progress, Trainer};

@@ -4,8 +4,8 @@
 use std::path::Path;
 
 use agent::{EnvRole, Environment, PointReach, PointReachParams, PolicySnapshot};
-use anatomy::render::{Canvas, Rgb};
 use anyhow::{anyhow, Context, Result};
+use draw::{Canvas, Rgb};
 
 use crate::report::{return_line, summary_line};
 
