@@ -267,8 +267,9 @@ def evaluate(env: gym.Env, controller: str = "expert", episodes: int = 10, seed:
 
     ``episodes`` per case from the schedule of base seed ``seed`` (sides alternate, targets
     cycle through the configured subset, initial rotations from each episode's seed), run
-    by ``controller`` (``"expert"``, ``"random"`` or ``"push"``) and, with ``baselines``,
-    by the random and push-only baselines on the same episodes; ``env`` itself is left
+    by ``controller`` (``"expert"``, ``"random"``, ``"push"`` or ``"wire-lead"``) and, with
+    ``baselines``, by the baselines (``random``, ``push``, ``wire-lead``: the list
+    ``env::evaluation::BASELINES``) on the same episodes; ``env`` itself is left
     untouched. Returns the report ``endonav eval --json`` prints: ``overall``,
     ``per_case`` keyed by case key (the case's name, or ``name#k`` when several cases
     share a name), ``cases`` (each key's name and source), ``baselines``, ``seed``, ``env``.

@@ -91,7 +91,8 @@ pub fn truncation_name(t: Option<TruncationReason>) -> Option<&'static str> {
     })
 }
 
-/// The step info as a dict of plain values (units in the key names: mm, N).
+/// The step info as a dict of plain values (units in the key names: mm, N); the keys are
+/// listed in docs/metrics.md.
 pub fn step_info<'py>(
     py: Python<'py>,
     info: &StepInfo,
@@ -102,6 +103,11 @@ pub fn step_info<'py>(
     d.set_item("success", info.success)?;
     d.set_item("tip_force_n", info.tip_force_n)?;
     d.set_item("tip_force_max_n", info.tip_force_max_n)?;
+    d.set_item("catheter_tip_force_n", info.catheter_tip_force_n)?;
+    d.set_item("catheter_tip_force_max_n", info.catheter_tip_force_max_n)?;
+    d.set_item("leading_device", to_py(py, &info.leading_device)?)?;
+    d.set_item("lead_tip_force_n", info.lead_tip_force_n)?;
+    d.set_item("lead_tip_force_max_n", info.lead_tip_force_max_n)?;
     d.set_item("path_length_mm", info.path_length_mm)?;
     d.set_item("distance_to_target_mm", info.distance_to_target_mm)?;
     d.set_item("wrong_branch", info.wrong_branch)?;

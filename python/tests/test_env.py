@@ -91,10 +91,19 @@ def test_info_holds_the_papers_metrics_as_plain_values(make):
         assert isinstance(r, float) and isinstance(term, bool) and isinstance(trunc, bool)
         for key in ("success", "tip_force_n", "path_length_mm", "wrong_branch",
                     "wrong_branch_entered", "truncation_reason", "distance_to_target_mm",
-                    "step", "sim_error"):
+                    "step", "sim_error", "catheter_tip_force_n", "catheter_tip_force_max_n",
+                    "leading_device", "lead_tip_force_n", "lead_tip_force_max_n",
+                    "reward_dense", "reward_force_penalty"):
             assert key in info, key
         assert all(isinstance(v, PLAIN) for k2, v in info.items() if k2 != "episode_metrics")
         assert info["step"] == k + 1 and info["tip_force_n"] >= 0.0
+        assert info["leading_device"] in ("guidewire", "catheter")
+        assert info["catheter_tip_force_max_n"] >= info["catheter_tip_force_n"] >= 0.0
+        assert info["lead_tip_force_max_n"] >= info["lead_tip_force_n"] >= 0.0
+        # the lead's force is one of the two devices' forces
+        lead = info["tip_force_n" if info["leading_device"] == "guidewire"
+                    else "catheter_tip_force_n"]
+        assert info["lead_tip_force_n"] == pytest.approx(lead, rel=1e-12, abs=1e-15)
     # Holding still for 5 steps: no progress, R1 = the step penalty only, time limit.
     assert trunc and not term
     assert info["truncation_reason"] == "max_steps"

@@ -1,6 +1,6 @@
 //! `endonav eval`: run controllers on the navigation task and report the paper's metrics.
 //!
-//! A controller is a scripted one (`--controller expert|random|push`) or the deterministic
+//! A controller is a scripted one (`--controller expert|random|push|wire-lead`) or the deterministic
 //! policy of a training checkpoint (`--checkpoint DIR`, [`agent::PolicyController`]); both
 //! run the episodes of `env::evaluation`'s schedule and get its per-case report. This file
 //! only parses, dispatches and prints.
@@ -29,7 +29,7 @@ endonav eval --checkpoint runs/quick/best --baselines\n  \
 endonav eval --task my_task.toml --cases hard1.json,hard2.json --episodes 20"
 )]
 pub struct Args {
-    /// Controller to evaluate: `expert`, `random` or `push`.
+    /// Controller to evaluate: `expert`, `random`, `push` or `wire-lead`.
     #[arg(long, default_value = "expert")]
     pub controller: String,
     /// Evaluate the deterministic policy of a training checkpoint instead (a run's `best/`
@@ -39,7 +39,9 @@ pub struct Args {
     /// exactly.
     #[arg(long, conflicts_with = "controller")]
     pub checkpoint: Option<PathBuf>,
-    /// Also run the baselines (random, push-only) on the same episodes.
+    /// Also run the baselines on the same episodes: `random`, `push` (both devices pushed
+    /// together, never rotated) and `wire-lead` (the wire advanced 10 mm ahead of the
+    /// catheter first, then both pushed); `env::evaluation::BASELINES`.
     #[arg(long)]
     pub baselines: bool,
     /// Cases, comma-separated: built-in names or case files. Default: the task file's, the
@@ -193,6 +195,12 @@ pub fn run(args: Args) -> Result<ExitCode> {
             print_table(r);
             println!();
         }
+        println!(
+            "force threshold {:.2} mN (F>thr: share of steps above it; pen/step: the mean \
+             penalty 0.01·(‖P‖ − threshold)⁺ that R4–R6 subtract per step, whatever the \
+             reward; R1/step: R1's mean per step, its constant part −0.005)",
+            1e3 * params.force_threshold_n
+        );
         print_case_sources(&cases);
     }
     Ok(ExitCode::SUCCESS)

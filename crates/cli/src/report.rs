@@ -20,6 +20,9 @@ pub fn policy_controller(policy: &PolicySnapshot) -> env::Result<Box<dyn Control
 }
 
 /// `endonav eval`'s table: one row per case (by its unique key), then the overall row.
+/// Forces in mN: the guidewire's mean ± SD and max, the catheter's and the leading device's
+/// max; then the share of steps over the force threshold and the mean force penalty per
+/// step (what R4–R6 subtract) next to R1's mean per step.
 pub fn print_table(r: &EvalReport) {
     println!("controller: {}", r.controller);
     let width = r
@@ -30,8 +33,19 @@ pub fn print_table(r: &EvalReport) {
         .unwrap_or(0)
         .max(10);
     println!(
-        "{:<width$} {:>5} {:>8} {:>12} {:>11} {:>14} {:>9}",
-        "case", "eps", "success", "time s", "path ratio", "mean F N", "max F N"
+        "{:<width$} {:>5} {:>8} {:>12} {:>11} {:>15} {:>9} {:>9} {:>9} {:>7} {:>9} {:>9}",
+        "case",
+        "eps",
+        "success",
+        "time s",
+        "path ratio",
+        "wire F mN",
+        "max mN",
+        "cath max",
+        "lead max",
+        "F>thr",
+        "pen/step",
+        "R1/step"
     );
     let row = |name: &str, m: &MetricsSummary| {
         let time = m
@@ -39,14 +53,23 @@ pub fn print_table(r: &EvalReport) {
             .map(|t| format!("{t:.1} ± {:.1}", m.procedure_time_s_sd.unwrap_or(0.0)))
             .unwrap_or_else(|| "–".into());
         println!(
-            "{:<width$} {:>5} {:>7.1}% {:>12} {:>11} {:>14} {:>9.4}",
+            "{:<width$} {:>5} {:>7.1}% {:>12} {:>11} {:>15} {:>9.2} {:>9.2} {:>9.2} {:>6.2}% {:>9.2e} {:>9.2e}",
             name,
             m.episodes,
             100.0 * m.success_rate,
             time,
             format!("{:.2} ± {:.2}", m.path_ratio, m.path_ratio_sd),
-            format!("{:.4} ± {:.4}", m.mean_tip_force_n, m.mean_tip_force_n_sd),
-            m.max_tip_force_n
+            format!(
+                "{:.3} ± {:.3}",
+                1e3 * m.mean_tip_force_n,
+                1e3 * m.mean_tip_force_n_sd
+            ),
+            1e3 * m.max_tip_force_n,
+            1e3 * m.max_catheter_tip_force_n,
+            1e3 * m.max_lead_tip_force_n,
+            100.0 * m.force_penalised_step_share,
+            m.force_penalty_per_step,
+            m.dense_reward_per_step
         );
     };
     for (key, m) in &r.per_case {

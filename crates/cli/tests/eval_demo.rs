@@ -66,6 +66,33 @@ fn eval_json_report_has_the_paper_metrics_per_case() {
         .as_f64()
         .unwrap_or_else(|| panic!("no random baseline in {}", r["baselines"]));
     assert!(random < expert);
+    // Every baseline of the library's list, on the same episodes, with the force keys.
+    for b in env::evaluation::BASELINES {
+        let o = &r["baselines"][*b]["overall"];
+        assert_eq!(o["episodes"].as_u64(), Some(8), "baseline {b}: {o}");
+    }
+    for k in [
+        "mean_catheter_tip_force_n",
+        "max_catheter_tip_force_n",
+        "mean_lead_tip_force_n",
+        "max_lead_tip_force_n",
+        "force_penalised_step_share",
+        "force_penalty_per_step",
+        "max_force_penalty",
+        "dense_reward_per_step",
+        "progress_reward_per_step",
+    ] {
+        let v = r["overall"][k]
+            .as_f64()
+            .unwrap_or_else(|| panic!("missing {k}"));
+        assert!(v.is_finite(), "{k} = {v}");
+    }
+    // A covered pair's tip presses the wall too: the catheter's and the lead's tip forces
+    // are reported, and the lead's maximum is one of the two devices' maxima at most.
+    let o = &r["overall"];
+    let f = |k: &str| o[k].as_f64().unwrap();
+    assert!(f("max_lead_tip_force_n") <= f("max_tip_force_n").max(f("max_catheter_tip_force_n")));
+    assert!((0.0..=1.0).contains(&f("force_penalised_step_share")));
     let pngs = std::fs::read_dir(render.join("expert"))
         .unwrap()
         .filter(|e| {

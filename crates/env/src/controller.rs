@@ -105,3 +105,45 @@ impl Controller for PushOnly {
         a
     }
 }
+
+/// Wire-lead push: the guidewire alone advances until it is `lead_mm` (10 mm) further
+/// inserted than the catheter, then both devices are pushed at full speed, never rotating
+/// (the baseline of an operator who leads with the wire but never steers it).
+///
+/// Why a baseline of its own: push-only keeps the wire inside the catheter, so the curved
+/// wire tip never matters to it; here the wire's tip is out in front from the start, so the
+/// baseline shows what the free curved tip does without rotation (it follows its random
+/// initial orientation into whichever branch it points at).
+#[derive(Clone, Debug)]
+pub struct WireLeadPush {
+    /// How far the wire leads the catheter (inserted length) before both are pushed, mm.
+    /// Default: 10.
+    pub lead_mm: f64,
+}
+
+impl Default for WireLeadPush {
+    fn default() -> Self {
+        WireLeadPush { lead_mm: 10.0 }
+    }
+}
+
+impl Controller for WireLeadPush {
+    fn name(&self) -> &str {
+        "wire-lead"
+    }
+    fn reset(&mut self, _: u64) {}
+    fn act(&mut self, input: &ControllerInput<'_>) -> Action {
+        let s = input.snapshot;
+        let gap_mm = s.guidewire.inserted_mm - s.catheter.inserted_mm;
+        let step_mm = input.params.max_translation_mm_s * input.params.dt_s();
+        let mut a = [0.0; 4];
+        if gap_mm < self.lead_mm - 1e-9 {
+            // the wire alone, its last step cut so that it leads by exactly `lead_mm`
+            a[GUIDEWIRE_TRANSLATION] = ((self.lead_mm - gap_mm) / step_mm).clamp(0.0, 1.0);
+        } else {
+            a[CATHETER_TRANSLATION] = 1.0;
+            a[GUIDEWIRE_TRANSLATION] = 1.0;
+        }
+        a
+    }
+}

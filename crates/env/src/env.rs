@@ -28,7 +28,7 @@ use crate::action::{device_command, parse_action, Action, ACTION_LEN};
 use crate::cases::{CaseData, CaseSet};
 use crate::course::Course;
 use crate::episode::{
-    terminal, tip_force_reading, truncation, EpisodeSpec, ResetInfo, StepInfo, StepOutcome,
+    terminal, tip_force_readings, truncation, EpisodeSpec, ResetInfo, StepInfo, StepOutcome,
 };
 use crate::error::{EnvError, Result};
 use crate::metrics::{EpisodeMetrics, EpisodeRecorder, StepRecord};
@@ -364,7 +364,8 @@ impl<S: Simulator> Env<S> {
         );
 
         // 5. Reward.
-        let tip_force_n = tip_force_reading(&snapshot, params.force_sample);
+        let forces = tip_force_readings(&snapshot, params.force_sample);
+        let tip_force_n = forces.guidewire_n;
         let learned = reward_model.as_ref().map(|m| m.reward(ep.spec.side, &obs));
         let terms = reward(
             params.reward,
@@ -385,6 +386,11 @@ impl<S: Simulator> Env<S> {
             success: terminated,
             tip_force_n,
             tip_force_max_n: snapshot.tip_force_max_n,
+            catheter_tip_force_n: forces.catheter_n,
+            catheter_tip_force_max_n: snapshot.catheter_tip_force_max_n,
+            leading_device: snapshot.leading_device(),
+            lead_tip_force_n: forces.lead_n,
+            lead_tip_force_max_n: snapshot.lead_tip_force_max_n,
             path_length_mm,
             distance_to_target_mm: snapshot.guidewire_tip_mm().distance(ep.target_mm),
             wrong_branch,
@@ -397,6 +403,10 @@ impl<S: Simulator> Env<S> {
             tip_mm: snapshot.guidewire_tip_mm(),
             tip_force_n,
             tip_force_max_n: snapshot.tip_force_max_n,
+            catheter_tip_force_n: forces.catheter_n,
+            lead_tip_force_n: forces.lead_n,
+            force_penalty: terms.force_penalty,
+            dense_reward: terms.dense,
             path_length_mm,
             wrong_branch,
             reward: terms.total,

@@ -65,11 +65,33 @@ pub fn truncation(
     }
 }
 
-/// The tip force reading a step uses, N.
+/// The guidewire tip force reading a step uses (the reward's and the metrics' ‖P‖), N.
 pub fn tip_force_reading(s: &SimSnapshot, sample: TipForceSample) -> f64 {
-    match sample {
-        TipForceSample::EndOfStep => s.tip_force_n,
-        TipForceSample::MaxOverStep => s.tip_force_max_n.max(s.tip_force_n),
+    tip_force_readings(s, sample).guidewire_n
+}
+
+/// A step's tip force readings of both devices and of the leading one, N, each taken the
+/// way `sample` says (end of step, or the largest over the step's substeps).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct TipForceReadings {
+    /// The guidewire's (what R4–R6 penalise and the paper's force metrics report), N.
+    pub guidewire_n: f64,
+    /// The catheter's, N.
+    pub catheter_n: f64,
+    /// The leading device's (the one whose tip is distal; the guidewire when level), N.
+    pub lead_n: f64,
+}
+
+/// The tip force readings of a step (see [`TipForceReadings`]).
+pub fn tip_force_readings(s: &SimSnapshot, sample: TipForceSample) -> TipForceReadings {
+    let pick = |end: f64, max: f64| match sample {
+        TipForceSample::EndOfStep => end,
+        TipForceSample::MaxOverStep => max.max(end),
+    };
+    TipForceReadings {
+        guidewire_n: pick(s.tip_force_n, s.tip_force_max_n),
+        catheter_n: pick(s.catheter_tip_force_n, s.catheter_tip_force_max_n),
+        lead_n: pick(s.lead_tip_force_n, s.lead_tip_force_max_n),
     }
 }
 
@@ -84,6 +106,22 @@ pub struct StepInfo {
     pub tip_force_n: f64,
     /// Largest guidewire tip force over this step's substeps, N.
     pub tip_force_max_n: f64,
+    /// Catheter tip force reading (per `force_sample`; the wall force on the catheter's
+    /// distal 3 mm, whether or not the wire covers it), N.
+    #[serde(default)]
+    pub catheter_tip_force_n: f64,
+    /// Largest catheter tip force over this step's substeps, N.
+    #[serde(default)]
+    pub catheter_tip_force_max_n: f64,
+    /// Which device leads (its tip distal; the guidewire when level) after the step.
+    #[serde(default = "guidewire")]
+    pub leading_device: Device,
+    /// Tip force reading of the leading device (per `force_sample`), N.
+    #[serde(default)]
+    pub lead_tip_force_n: f64,
+    /// Largest tip force of the leading device over this step's substeps, N.
+    #[serde(default)]
+    pub lead_tip_force_max_n: f64,
     /// Shortest centerline distance from the guidewire tip to the target, mm.
     pub path_length_mm: f64,
     /// Straight-line distance from the guidewire tip to the target, mm.
@@ -98,6 +136,10 @@ pub struct StepInfo {
     pub sim_error: Option<String>,
     /// The reward's parts.
     pub reward_terms: RewardTerms,
+}
+
+fn guidewire() -> Device {
+    Device::Guidewire
 }
 
 /// What `step` returns (Gymnasium's 5-tuple).

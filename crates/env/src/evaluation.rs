@@ -25,7 +25,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::cases::CaseSet;
-use crate::controller::{Controller, PushOnly, RandomController};
+use crate::controller::{Controller, PushOnly, RandomController, WireLeadPush};
 use crate::env::Env;
 use crate::episode::EpisodeSpec;
 use crate::error::{EnvError, Result};
@@ -37,12 +37,14 @@ use crate::rollout::{run_episode, EpisodeLog};
 use crate::vec_env::derive_seed;
 
 /// The scripted controllers [`make_controller`] knows, by report name.
-pub const CONTROLLERS: &[&str] = &["expert", "random", "push"];
+pub const CONTROLLERS: &[&str] = &["expert", "random", "push", "wire-lead"];
 
 /// The baselines every evaluated controller is reported next to (`endonav eval --baselines`):
-/// uniform random actions and pushing both devices without rotating. This is the one list
-/// of them; a new baseline (e.g. a wire-lead push) is added here and in [`make_controller`].
-pub const BASELINES: &[&str] = &["random", "push"];
+/// uniform random actions (`random`), pushing both devices together without rotating
+/// (`push`, the wire inside the catheter), and the wire-lead push (`wire-lead`: the wire
+/// advanced 10 mm ahead of the catheter first, then both pushed, never rotating). This is
+/// the one list of them; a new baseline is added here and in [`make_controller`].
+pub const BASELINES: &[&str] = &["random", "push", "wire-lead"];
 
 /// A fresh scripted controller by name (one of [`CONTROLLERS`]).
 pub fn make_controller(name: &str) -> Result<Box<dyn Controller>> {
@@ -50,6 +52,7 @@ pub fn make_controller(name: &str) -> Result<Box<dyn Controller>> {
         "expert" => Box::new(Expert::default()),
         "random" => Box::new(RandomController::new()),
         "push" => Box::new(PushOnly::default()),
+        "wire-lead" => Box::new(WireLeadPush::default()),
         other => {
             return Err(EnvError::param(
                 "controller",

@@ -89,7 +89,7 @@ pub use action::{
     GUIDEWIRE_ROTATION, GUIDEWIRE_TRANSLATION,
 };
 pub use cases::{case_keys, is_case_path, load_case, CaseData, CaseEntry, CaseSet};
-pub use controller::{Controller, ControllerInput, PushOnly, RandomController};
+pub use controller::{Controller, ControllerInput, PushOnly, RandomController, WireLeadPush};
 pub use course::{CenterlineLocation, Centerlines, Course, SideBranch};
 pub use demo::{
     force_threshold_from_demonstrations, read_demonstrations, tip_force_stats, DemoEpisode,
@@ -98,8 +98,8 @@ pub use demo::{
 };
 pub use env::Env;
 pub use episode::{
-    terminal, tip_force_reading, truncation, EpisodeSpec, ResetInfo, StepInfo, StepOutcome,
-    TruncationReason,
+    terminal, tip_force_reading, tip_force_readings, truncation, EpisodeSpec, ResetInfo,
+    StepInfo, StepOutcome, TipForceReadings, TruncationReason,
 };
 pub use error::{EnvError, Result};
 pub use expert::{Expert, ExpertParams};

@@ -7,7 +7,14 @@
 //!   covered, 1 − pathlength(end) / pathlength(start) (as stEVE's `PathRatio`; negative when
 //!   the tip ended farther away than it started).
 //! - **tip force**: the guidewire tip force magnitude at each step (the reading chosen by
-//!   `force_sample`); mean and maximum.
+//!   `force_sample`; the wall force on the wire's distal 3 mm whether or not the catheter
+//!   covers it); mean and maximum. The same for the catheter's tip and for whichever device
+//!   leads (`*_catheter_tip_force_n`, `*_lead_tip_force_n`).
+//! - **force penalty**: the steps on which the guidewire tip force exceeds
+//!   `force_threshold_n`, and the penalty 0.01·(‖P‖ − threshold) that R4–R6 subtract there,
+//!   counted whatever the reward kind (so an R1 evaluation shows what R4 would charge),
+//!   next to R1's per-step terms (the constant −0.005, the progress term −0.001·Δpathlength
+//!   and the success bonus).
 //! - **trajectory length**: the 3D distance travelled by the guidewire tip, mm.
 //! - **wrong branch**: the guidewire tip entered a branch off the route (e.g. the ACA).
 //!
@@ -53,6 +60,31 @@ pub struct EpisodeMetrics {
     /// Largest tip force over every solver substep of the episode, N (≥ `max_tip_force_n`
     /// when `force_sample` is end of step).
     pub peak_tip_force_n: f64,
+    /// Mean catheter tip force reading over the steps, N.
+    #[serde(default)]
+    pub mean_catheter_tip_force_n: f64,
+    /// Largest catheter tip force reading, N.
+    #[serde(default)]
+    pub max_catheter_tip_force_n: f64,
+    /// Mean tip force reading of the leading device over the steps, N.
+    #[serde(default)]
+    pub mean_lead_tip_force_n: f64,
+    /// Largest tip force reading of the leading device, N.
+    #[serde(default)]
+    pub max_lead_tip_force_n: f64,
+    /// Steps whose guidewire tip force exceeded `force_threshold_n` (R4–R6 penalise them).
+    #[serde(default)]
+    pub force_penalised_steps: usize,
+    /// Sum of the force penalty 0.01·(‖P‖ − threshold)⁺ over the steps (≥ 0; subtracted
+    /// from the return by R4–R6 only).
+    #[serde(default)]
+    pub force_penalty_sum: f64,
+    /// Largest single-step force penalty.
+    #[serde(default)]
+    pub max_force_penalty: f64,
+    /// Sum of R1 over the steps (the episode's return under R1, whatever the reward kind).
+    #[serde(default)]
+    pub dense_return: f64,
     /// Distance travelled by the guidewire tip, mm.
     pub trajectory_length_mm: f64,
     /// The guidewire tip entered a wrong branch at some step.
@@ -75,6 +107,14 @@ pub struct EpisodeRecorder {
     force_m2: f64,
     force_max: f64,
     force_peak: f64,
+    catheter_force_sum: f64,
+    catheter_force_max: f64,
+    lead_force_sum: f64,
+    lead_force_max: f64,
+    penalised_steps: usize,
+    penalty_sum: f64,
+    penalty_max: f64,
+    dense_return: f64,
     trajectory_mm: f64,
     wrong_branch: bool,
     episode_return: f64,
@@ -89,6 +129,14 @@ pub struct StepRecord {
     pub tip_force_n: f64,
     /// Largest tip force over the step's substeps, N.
     pub tip_force_max_n: f64,
+    /// Catheter tip force reading for the step, N.
+    pub catheter_tip_force_n: f64,
+    /// Leading device's tip force reading for the step, N.
+    pub lead_tip_force_n: f64,
+    /// The step's force penalty 0.01·(‖P‖ − threshold)⁺ (≥ 0).
+    pub force_penalty: f64,
+    /// The step's R1.
+    pub dense_reward: f64,
     /// Path length after the step, mm.
     pub path_length_mm: f64,
     /// The tip is in a wrong branch after the step.
@@ -110,6 +158,14 @@ impl EpisodeRecorder {
             force_m2: 0.0,
             force_max: 0.0,
             force_peak: 0.0,
+            catheter_force_sum: 0.0,
+            catheter_force_max: 0.0,
+            lead_force_sum: 0.0,
+            lead_force_max: 0.0,
+            penalised_steps: 0,
+            penalty_sum: 0.0,
+            penalty_max: 0.0,
+            dense_return: 0.0,
             trajectory_mm: 0.0,
             wrong_branch: false,
             episode_return: 0.0,
@@ -125,6 +181,16 @@ impl EpisodeRecorder {
         self.force_m2 += d * (s.tip_force_n - self.force_mean);
         self.force_max = self.force_max.max(s.tip_force_n);
         self.force_peak = self.force_peak.max(s.tip_force_max_n).max(s.tip_force_n);
+        self.catheter_force_sum += s.catheter_tip_force_n;
+        self.catheter_force_max = self.catheter_force_max.max(s.catheter_tip_force_n);
+        self.lead_force_sum += s.lead_tip_force_n;
+        self.lead_force_max = self.lead_force_max.max(s.lead_tip_force_n);
+        if s.force_penalty > 0.0 {
+            self.penalised_steps += 1;
+        }
+        self.penalty_sum += s.force_penalty;
+        self.penalty_max = self.penalty_max.max(s.force_penalty);
+        self.dense_return += s.dense_reward;
         self.trajectory_mm += s.tip_mm.distance(self.last_tip_mm);
         self.last_tip_mm = s.tip_mm;
         self.final_path_length_mm = s.path_length_mm;
@@ -146,6 +212,13 @@ impl EpisodeRecorder {
                 0.0
             }
         });
+        let per_step = |sum: f64| {
+            if self.steps > 0 {
+                sum / self.steps as f64
+            } else {
+                0.0
+            }
+        };
         EpisodeMetrics {
             success,
             steps: self.steps,
@@ -161,6 +234,14 @@ impl EpisodeRecorder {
             },
             max_tip_force_n: self.force_max,
             peak_tip_force_n: self.force_peak,
+            mean_catheter_tip_force_n: per_step(self.catheter_force_sum),
+            max_catheter_tip_force_n: self.catheter_force_max,
+            mean_lead_tip_force_n: per_step(self.lead_force_sum),
+            max_lead_tip_force_n: self.lead_force_max,
+            force_penalised_steps: self.penalised_steps,
+            force_penalty_sum: self.penalty_sum,
+            max_force_penalty: self.penalty_max,
+            dense_return: self.dense_return,
             trajectory_length_mm: self.trajectory_mm,
             wrong_branch_entered: self.wrong_branch,
             truncation,
@@ -200,6 +281,26 @@ pub struct MetricsSummary {
     pub max_tip_force_n: f64,
     /// Largest tip force over any solver substep, N.
     pub peak_tip_force_n: f64,
+    /// Mean catheter tip force over all steps of all episodes, N.
+    pub mean_catheter_tip_force_n: f64,
+    /// Largest catheter tip force reading in any episode, N.
+    pub max_catheter_tip_force_n: f64,
+    /// Mean tip force of the leading device over all steps of all episodes, N.
+    pub mean_lead_tip_force_n: f64,
+    /// Largest tip force reading of the leading device in any episode, N.
+    pub max_lead_tip_force_n: f64,
+    /// Share of all steps of all episodes whose guidewire tip force exceeded
+    /// `force_threshold_n`, 0–1 (the steps R4–R6 penalise).
+    pub force_penalised_step_share: f64,
+    /// Mean force penalty 0.01·(‖P‖ − threshold)⁺ over all steps (what R4–R6 subtract per
+    /// step on average; compare R1's −0.005 per step and `progress_reward_per_step`).
+    pub force_penalty_per_step: f64,
+    /// Largest single-step force penalty.
+    pub max_force_penalty: f64,
+    /// Mean R1 over all steps.
+    pub dense_reward_per_step: f64,
+    /// Mean of R1's progress term −0.001·Δpathlength over all steps.
+    pub progress_reward_per_step: f64,
     /// Mean trajectory length of the guidewire tip, mm.
     pub trajectory_length_mm: f64,
     /// Its SD, mm.
@@ -223,7 +324,7 @@ pub struct MetricsSummary {
 impl MetricsSummary {
     /// Every field, in declaration order, named as in JSON: the columns a table of summaries
     /// (the learner's `metrics.csv`) writes after its own.
-    pub const FIELDS: [&'static str; 22] = [
+    pub const FIELDS: [&'static str; 31] = [
         "episodes",
         "success_rate",
         "success_rate_sd",
@@ -237,6 +338,15 @@ impl MetricsSummary {
         "mean_tip_force_n_sd",
         "max_tip_force_n",
         "peak_tip_force_n",
+        "mean_catheter_tip_force_n",
+        "max_catheter_tip_force_n",
+        "mean_lead_tip_force_n",
+        "max_lead_tip_force_n",
+        "force_penalised_step_share",
+        "force_penalty_per_step",
+        "max_force_penalty",
+        "dense_reward_per_step",
+        "progress_reward_per_step",
         "trajectory_length_mm",
         "trajectory_length_mm_sd",
         "steps",
@@ -325,6 +435,18 @@ pub fn summarise(eps: &[EpisodeMetrics]) -> MetricsSummary {
         mean_sd(&ratios)
     };
     let (force_mean, force_sd) = pooled_force(eps);
+    let total_steps: usize = eps.iter().map(|e| e.steps).sum();
+    // Sums over every step of every episode, divided by their number (episodes in a
+    // canonical order, so the result does not depend on theirs).
+    let per_step = |f: &dyn Fn(&EpisodeMetrics) -> f64| -> f64 {
+        if total_steps == 0 {
+            return 0.0;
+        }
+        let mut v: Vec<f64> = eps.iter().map(f).collect();
+        v.sort_by(f64::total_cmp);
+        v.iter().sum::<f64>() / total_steps as f64
+    };
+    let max_of = |f: &dyn Fn(&EpisodeMetrics) -> f64| eps.iter().map(f).fold(0.0, f64::max);
     let (traj, traj_sd) = mean_sd(&col(&|e| Some(e.trajectory_length_mm)));
     let (steps, steps_sd) = mean_sd(&col(&|e| Some(e.steps as f64)));
     let (ret, ret_sd) = mean_sd(&col(&|e| Some(e.episode_return)));
@@ -342,6 +464,17 @@ pub fn summarise(eps: &[EpisodeMetrics]) -> MetricsSummary {
         mean_tip_force_n_sd: force_sd,
         max_tip_force_n: eps.iter().map(|e| e.max_tip_force_n).fold(0.0, f64::max),
         peak_tip_force_n: eps.iter().map(|e| e.peak_tip_force_n).fold(0.0, f64::max),
+        mean_catheter_tip_force_n: per_step(&|e| e.mean_catheter_tip_force_n * e.steps as f64),
+        max_catheter_tip_force_n: max_of(&|e| e.max_catheter_tip_force_n),
+        mean_lead_tip_force_n: per_step(&|e| e.mean_lead_tip_force_n * e.steps as f64),
+        max_lead_tip_force_n: max_of(&|e| e.max_lead_tip_force_n),
+        force_penalised_step_share: per_step(&|e| e.force_penalised_steps as f64),
+        force_penalty_per_step: per_step(&|e| e.force_penalty_sum),
+        max_force_penalty: max_of(&|e| e.max_force_penalty),
+        dense_reward_per_step: per_step(&|e| e.dense_return),
+        progress_reward_per_step: per_step(&|e| {
+            crate::reward::PATH_WEIGHT_PER_MM * (e.initial_path_length_mm - e.final_path_length_mm)
+        }),
         trajectory_length_mm: traj,
         trajectory_length_mm_sd: traj_sd,
         steps,
@@ -374,10 +507,16 @@ mod tests {
     }
 
     fn step(z: f64, f: f64, fmax: f64, path: f64, wrong: bool, r: f64) -> StepRecord {
+        // The catheter reads 0.1 N more than the wire, the wire leads, the threshold is
+        // 0.3 N, and the reward is R1.
         StepRecord {
             tip_mm: DVec3::new(0.0, 0.0, z),
             tip_force_n: f,
             tip_force_max_n: fmax,
+            catheter_tip_force_n: f + 0.1,
+            lead_tip_force_n: f,
+            force_penalty: crate::reward::force_penalty(f, 0.3),
+            dense_reward: r,
             path_length_mm: path,
             wrong_branch: wrong,
             reward: r,
@@ -422,6 +561,17 @@ mod tests {
         close(b.path_ratio.unwrap(), 0.4);
         close(b.final_path_length_mm, 30.0);
         close(b.tip_force_sd_n, 0.0);
+        // catheter 0.2, 0.5, 0.8 N; penalties (threshold 0.3 N) 0, 0.001, 0.004
+        close(a.mean_catheter_tip_force_n, 0.5);
+        close(a.max_catheter_tip_force_n, 0.8);
+        close(a.mean_lead_tip_force_n, 0.4);
+        close(a.max_lead_tip_force_n, 0.7);
+        assert_eq!(a.force_penalised_steps, 2);
+        close(a.force_penalty_sum, 0.005);
+        close(a.max_force_penalty, 0.004);
+        close(a.dense_return, 1.001);
+        assert_eq!(b.force_penalised_steps, 0);
+        close(b.force_penalty_sum, 0.0);
     }
 
     #[test]
@@ -444,6 +594,18 @@ mod tests {
         close(s.steps, 2.5);
         close(s.wrong_branch_rate, 0.5);
         assert_eq!(s.sim_errors, 0);
+        // Per step over all 5 steps: catheter (0.2 + 0.5 + 0.8 + 0.3 + 0.3) / 5 = 0.42 N;
+        // 2 of 5 steps penalised, penalties 0.005 / 5; R1 (1.001 + 0.01) / 5; progress
+        // 0.001 · ((20 − 4) + (50 − 30)) / 5.
+        close(s.mean_catheter_tip_force_n, 0.42);
+        close(s.max_catheter_tip_force_n, 0.8);
+        close(s.mean_lead_tip_force_n, 0.32);
+        close(s.max_lead_tip_force_n, 0.7);
+        close(s.force_penalised_step_share, 0.4);
+        close(s.force_penalty_per_step, 0.001);
+        close(s.max_force_penalty, 0.004);
+        close(s.dense_reward_per_step, 1.011 / 5.0);
+        close(s.progress_reward_per_step, 0.0072);
         let json = serde_json::to_value(&s).unwrap();
         for key in [
             "episodes",

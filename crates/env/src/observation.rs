@@ -219,7 +219,9 @@ mod tests {
             tip_force_n: 0.0,
             tip_force_max_n: 0.0,
             catheter_tip_force_n: 0.0,
+            catheter_tip_force_max_n: 0.0,
             lead_tip_force_n: 0.0,
+            lead_tip_force_max_n: 0.0,
             guidewire_shape_mm: Vec::new(),
             catheter_shape_mm: Vec::new(),
         }

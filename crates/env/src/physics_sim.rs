@@ -62,6 +62,8 @@ impl PhysicsSim {
             rotation_rad: sim.rotation_rad(d),
         };
         let f = sim.tip_force_n().length();
+        let fc = sim.device_tip_force_n(D::Catheter).length();
+        let fl = sim.device_tip_force_n(sim.leading_device()).length();
         let (shape, cath_shape) = match out {
             Some(o) => (
                 o.guidewire_nodes_mm.iter().rev().copied().collect(),
@@ -77,8 +79,10 @@ impl PhysicsSim {
             guidewire: dev(D::Guidewire),
             tip_force_n: f,
             tip_force_max_n: out.map_or(f, |o| o.tip_force_max_n).max(f),
-            catheter_tip_force_n: sim.device_tip_force_n(D::Catheter).length(),
-            lead_tip_force_n: sim.device_tip_force_n(sim.leading_device()).length(),
+            catheter_tip_force_n: fc,
+            catheter_tip_force_max_n: out.map_or(fc, |o| o.catheter_tip_force_max_n).max(fc),
+            lead_tip_force_n: fl,
+            lead_tip_force_max_n: out.map_or(fl, |o| o.lead_tip_force_max_n).max(fl),
             guidewire_shape_mm: shape,
             catheter_shape_mm: cath_shape,
         }

@@ -63,10 +63,18 @@ pub struct SimSnapshot {
     /// the step, N (0 from simulators that do not resolve it).
     #[serde(default)]
     pub catheter_tip_force_n: f64,
+    /// Largest catheter tip force over the solver substeps of the step, N (≥
+    /// `catheter_tip_force_n`).
+    #[serde(default)]
+    pub catheter_tip_force_max_n: f64,
     /// Magnitude of the tip force of whichever device leads (its tip distal; the guidewire
     /// when level) at the end of the step, N.
     #[serde(default)]
     pub lead_tip_force_n: f64,
+    /// Largest tip force of the leading device (whichever led then) over the solver
+    /// substeps of the step, N (≥ `lead_tip_force_n`).
+    #[serde(default)]
+    pub lead_tip_force_max_n: f64,
     /// Guidewire centerline nodes from the tip proximally, mm (privileged: for the scripted
     /// expert and pictures, never in observations). May be empty.
     pub guidewire_shape_mm: Vec<DVec3>,
@@ -90,14 +98,32 @@ impl SimSnapshot {
         self.guidewire.tip_mm()
     }
 
+    /// The device whose tip is distal: the one inserted farther (the guidewire when level),
+    /// as the physics' `Sim::leading_device`.
+    pub fn leading_device(&self) -> Device {
+        if self.guidewire.inserted_mm >= self.catheter.inserted_mm {
+            Device::Guidewire
+        } else {
+            Device::Catheter
+        }
+    }
+
     /// True when every coordinate and force is finite.
     pub fn is_finite(&self) -> bool {
         [&self.catheter, &self.guidewire].iter().all(|d| {
             d.tracking_mm.iter().all(|p| p.is_finite())
                 && d.inserted_mm.is_finite()
                 && d.rotation_rad.is_finite()
-        }) && self.tip_force_n.is_finite()
-            && self.tip_force_max_n.is_finite()
+        }) && [
+            self.tip_force_n,
+            self.tip_force_max_n,
+            self.catheter_tip_force_n,
+            self.catheter_tip_force_max_n,
+            self.lead_tip_force_n,
+            self.lead_tip_force_max_n,
+        ]
+        .iter()
+        .all(|f| f.is_finite())
     }
 }
 

@@ -101,6 +101,7 @@ impl StubSim {
     fn snapshot(&self, tip_force_n: f64, tip_force_max_n: f64) -> SimSnapshot {
         let guidewire = self.device(1);
         let catheter = self.device(0);
+        let wire_leads = guidewire.inserted_mm >= catheter.inserted_mm;
         SimSnapshot {
             catheter,
             guidewire,
@@ -108,11 +109,9 @@ impl StubSim {
             tip_force_max_n,
             // the stub resolves only the guidewire's tip against the wall
             catheter_tip_force_n: 0.0,
-            lead_tip_force_n: if guidewire.inserted_mm >= catheter.inserted_mm {
-                tip_force_n
-            } else {
-                0.0
-            },
+            catheter_tip_force_max_n: 0.0,
+            lead_tip_force_n: if wire_leads { tip_force_n } else { 0.0 },
+            lead_tip_force_max_n: if wire_leads { tip_force_max_n } else { 0.0 },
             guidewire_shape_mm: guidewire.tracking_mm.to_vec(),
             catheter_shape_mm: catheter.tracking_mm.to_vec(),
         }

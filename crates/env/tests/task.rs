@@ -15,7 +15,7 @@ use anatomy::{
 use env::{
     run_episode, summarise, CaseSet, Controller, DemoWriter, Env, EnvError, EnvParams, EpisodeSpec,
     PushOnly, RandomController, RewardKind, RewardModel, StubParams, StubSim, TargetSubset,
-    TruncationReason, VecEnv, OBS_GUIDEWIRE, OBS_PREV_ACTION, OBS_TARGET,
+    TruncationReason, VecEnv, WireLeadPush, OBS_GUIDEWIRE, OBS_PREV_ACTION, OBS_TARGET,
 };
 use glam::DVec3;
 use rand::{RngExt, SeedableRng};
@@ -209,6 +209,11 @@ fn entering_the_a1_flags_the_wrong_branch_and_its_end_truncates_with_a_force_pen
         0.01 * (0.25 - 0.1),
         1e-12,
     );
+    // The wire alone was pushed: it leads, and the lead's force is its force; the stub
+    // resolves no catheter force.
+    assert_eq!(out.info.leading_device, env::Device::Guidewire);
+    assert_eq!(out.info.lead_tip_force_n, out.info.tip_force_n);
+    assert_eq!(out.info.catheter_tip_force_n, 0.0);
     // Δpath: from 26.67 mm into the A1 (26.67 + 10 = 36.67 mm) to 40 mm.
     let prev_path = (20.0 * STEP_MM - 80.0) + 10.0;
     close(
@@ -220,6 +225,49 @@ fn entering_the_a1_flags_the_wrong_branch_and_its_end_truncates_with_a_force_pen
     assert!(m.wrong_branch_entered && !m.success);
     close(m.path_ratio.unwrap(), 1.0 - 40.0 / 90.0, 1e-12);
     close(m.max_tip_force_n, 0.25, 1e-9);
+    close(m.max_lead_tip_force_n, 0.25, 1e-9);
+    // Only the last step pressed the end cap (step 20 ends 1.33 mm short of it): one
+    // penalised step of 0.0015, R1 summed apart from it.
+    assert_eq!(m.force_penalised_steps, 1);
+    close(m.force_penalty_sum, 0.0015, 1e-12);
+    close(m.max_force_penalty, 0.0015, 1e-12);
+    close(m.dense_return, m.episode_return + 0.0015, 1e-12);
+    let s = summarise(std::slice::from_ref(m));
+    close(s.force_penalised_step_share, 1.0 / 21.0, 1e-12);
+    close(s.force_penalty_per_step, 0.0015 / 21.0, 1e-12);
+    // progress term: 0.001 · (initial − final path length) / 21 steps
+    close(
+        s.progress_reward_per_step,
+        0.001 * (m.initial_path_length_mm - 40.0) / 21.0,
+        1e-12,
+    );
+}
+
+#[test]
+fn wire_lead_push_leads_with_the_wire_by_10_mm_then_pushes_both() {
+    let mut env = env_with(params(), stub(to_m1()));
+    env.reset_to(spec(9)).unwrap();
+    let mut c = WireLeadPush::default();
+    assert_eq!(c.name(), "wire-lead");
+    let mut inserted = Vec::new();
+    for _ in 0..4 {
+        let a = c.act(&env.controller_input().unwrap());
+        env.step(&a).unwrap();
+        let s = env.snapshot().unwrap();
+        inserted.push((s.catheter.inserted_mm, s.guidewire.inserted_mm));
+    }
+    // 16/3 mm, then the 4.67 mm that makes the lead exactly 10 mm, then both at full speed.
+    close(inserted[0].0, 0.0, 1e-12);
+    close(inserted[0].1, STEP_MM, 1e-12);
+    close(inserted[1].0, 0.0, 1e-12);
+    close(inserted[1].1, 10.0, 1e-12);
+    close(inserted[2].0, STEP_MM, 1e-12);
+    close(inserted[2].1, 10.0 + STEP_MM, 1e-12);
+    close(inserted[3].0, 2.0 * STEP_MM, 1e-12);
+    close(inserted[3].1, 10.0 + 2.0 * STEP_MM, 1e-12);
+    // ... and it reaches the M1's farthest target on this straight route.
+    let log = run_episode(&mut env, &mut c, Some(spec(9)), 0).unwrap();
+    assert!(log.metrics.success);
 }
 
 #[test]
