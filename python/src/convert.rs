@@ -108,6 +108,7 @@ pub fn step_info<'py>(
     d.set_item("leading_device", to_py(py, &info.leading_device)?)?;
     d.set_item("lead_tip_force_n", info.lead_tip_force_n)?;
     d.set_item("lead_tip_force_max_n", info.lead_tip_force_max_n)?;
+    d.set_item("residual_n", info.residual_n)?;
     d.set_item("path_length_mm", info.path_length_mm)?;
     d.set_item("distance_to_target_mm", info.distance_to_target_mm)?;
     d.set_item("wrong_branch", info.wrong_branch)?;

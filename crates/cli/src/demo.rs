@@ -152,8 +152,17 @@ fn print_force_stats(d: &env::Demonstrations) {
             "guidewire tip force over {} steps: mean {:.5} N, median {:.5} N, p95 {:.5} N, p99 {:.5} N, max {:.5} N",
             s.samples, s.mean_n, s.median_n, s.p95_n, s.p99_n, s.max_n
         );
+        if s.unconverged_steps > 0 {
+            println!(
+                "  (over converged steps; {} unconverged steps left out, their largest reading {:.5} N is no device force)",
+                s.unconverged_steps, s.max_all_n
+            );
+        }
         if let Some(t) = force_threshold_from_demonstrations(d) {
-            println!("force threshold by the paper's rule (max × 17/16): {t:.5} N");
+            println!(
+                "force threshold by the paper's rule (max × 17/16): {t:.5} N = {:.2} mN",
+                1e3 * t
+            );
         }
     }
 }

@@ -196,9 +196,12 @@ pub fn run(args: Args) -> Result<ExitCode> {
             println!();
         }
         println!(
-            "force threshold {:.2} mN (F>thr: share of steps above it; pen/step: the mean \
-             penalty 0.01·(‖P‖ − threshold)⁺ that R4–R6 subtract per step, whatever the \
-             reward; R1/step: R1's mean per step, its constant part −0.005)",
+            "forces in mN; eq max: the wire's largest reading on converged steps; unconv: \
+             share of steps whose unbalanced force exceeds {:.0} mN (their readings are no \
+             device forces). Force threshold {:.2} mN (F>thr: share of steps above it; \
+             pen/step: the mean penalty 0.01·(‖P‖ − threshold)⁺ that R4–R6 subtract per step, \
+             whatever the reward; R1/step: R1's mean per step, its constant part −0.005)",
+            1e3 * env::UNCONVERGED_RESIDUAL_N,
             1e3 * params.force_threshold_n
         );
         print_case_sources(&cases);

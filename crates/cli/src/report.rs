@@ -20,9 +20,10 @@ pub fn policy_controller(policy: &PolicySnapshot) -> env::Result<Box<dyn Control
 }
 
 /// `endonav eval`'s table: one row per case (by its unique key), then the overall row.
-/// Forces in mN: the guidewire's mean ± SD and max, the catheter's and the leading device's
-/// max; then the share of steps over the force threshold and the mean force penalty per
-/// step (what R4–R6 subtract) next to R1's mean per step.
+/// Forces in mN: the guidewire's mean ± SD and max, its max over converged steps, the
+/// catheter's and the leading device's max; the share of unconverged steps (their readings
+/// are no device forces); then the share of steps over the force threshold and the mean
+/// force penalty per step (what R4–R6 subtract) next to R1's mean per step.
 pub fn print_table(r: &EvalReport) {
     println!("controller: {}", r.controller);
     let width = r
@@ -33,7 +34,7 @@ pub fn print_table(r: &EvalReport) {
         .unwrap_or(0)
         .max(10);
     println!(
-        "{:<width$} {:>5} {:>8} {:>12} {:>11} {:>15} {:>9} {:>9} {:>9} {:>7} {:>9} {:>9}",
+        "{:<width$} {:>5} {:>8} {:>12} {:>11} {:>15} {:>9} {:>8} {:>9} {:>9} {:>7} {:>7} {:>9} {:>9}",
         "case",
         "eps",
         "success",
@@ -41,8 +42,10 @@ pub fn print_table(r: &EvalReport) {
         "path ratio",
         "wire F mN",
         "max mN",
+        "eq max",
         "cath max",
         "lead max",
+        "unconv",
         "F>thr",
         "pen/step",
         "R1/step"
@@ -53,7 +56,7 @@ pub fn print_table(r: &EvalReport) {
             .map(|t| format!("{t:.1} ± {:.1}", m.procedure_time_s_sd.unwrap_or(0.0)))
             .unwrap_or_else(|| "–".into());
         println!(
-            "{:<width$} {:>5} {:>7.1}% {:>12} {:>11} {:>15} {:>9.2} {:>9.2} {:>9.2} {:>6.2}% {:>9.2e} {:>9.2e}",
+            "{:<width$} {:>5} {:>7.1}% {:>12} {:>11} {:>15} {:>9.2} {:>8.2} {:>9.2} {:>9.2} {:>6.1}% {:>6.2}% {:>9.2e} {:>9.2e}",
             name,
             m.episodes,
             100.0 * m.success_rate,
@@ -65,8 +68,10 @@ pub fn print_table(r: &EvalReport) {
                 1e3 * m.mean_tip_force_n_sd
             ),
             1e3 * m.max_tip_force_n,
+            1e3 * m.max_equilibrium_tip_force_n,
             1e3 * m.max_catheter_tip_force_n,
             1e3 * m.max_lead_tip_force_n,
+            100.0 * m.unconverged_step_share,
             100.0 * m.force_penalised_step_share,
             m.force_penalty_per_step,
             m.dense_reward_per_step

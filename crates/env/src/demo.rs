@@ -53,6 +53,11 @@ pub struct DemoStep {
     pub tip_force_n: f64,
     /// Largest guidewire tip force over the step's substeps, N.
     pub tip_force_max_n: f64,
+    /// The step's largest unbalanced nodal force, N (`StepInfo::residual_n`; absent in
+    /// older files). Above [`crate::UNCONVERGED_RESIDUAL_N`] the force readings are not
+    /// device forces.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub residual_n: Option<f64>,
     /// Shortest centerline distance from the guidewire tip to the target, mm.
     pub path_length_mm: f64,
     /// The step's reward and its parts (`null` at t = 0).
@@ -256,7 +261,8 @@ pub fn read_demonstrations(dir: impl AsRef<Path>) -> Result<Demonstrations> {
     Ok(Demonstrations { manifest, episodes })
 }
 
-/// Tip force statistics of a demonstration set (readings after each step, t ≥ 1).
+/// Tip force statistics of a demonstration set: readings after each step (t ≥ 1) that
+/// converged (residual at most [`crate::UNCONVERGED_RESIDUAL_N`], or not recorded).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct TipForceStats {
     /// Number of step readings.
@@ -271,15 +277,21 @@ pub struct TipForceStats {
     pub p99_n: f64,
     /// Largest, N.
     pub max_n: f64,
+    /// Steps left out because they ended unconverged.
+    #[serde(default)]
+    pub unconverged_steps: usize,
+    /// Largest reading of any step, the unconverged ones included, N.
+    #[serde(default)]
+    pub max_all_n: f64,
 }
 
 /// Tip force statistics over all steps of all episodes (`None` without steps).
 pub fn tip_force_stats(d: &Demonstrations) -> Option<TipForceStats> {
-    let mut f: Vec<f64> = d
-        .episodes
-        .iter()
-        .flat_map(|e| e.steps.iter().skip(1).map(|s| s.tip_force_n))
-        .collect();
+    let all = || d.episodes.iter().flat_map(|e| e.steps.iter().skip(1));
+    let converged = |s: &&DemoStep| s.residual_n.is_none_or(|r| r <= crate::UNCONVERGED_RESIDUAL_N);
+    let mut f: Vec<f64> = all().filter(converged).map(|s| s.tip_force_n).collect();
+    let max_all_n = all().map(|s| s.tip_force_n).fold(0.0, f64::max);
+    let unconverged_steps = all().count() - f.len();
     if f.is_empty() {
         return None;
     }
@@ -292,12 +304,16 @@ pub fn tip_force_stats(d: &Demonstrations) -> Option<TipForceStats> {
         p95_n: rank(0.95),
         p99_n: rank(0.99),
         max_n: *f.last().unwrap(),
+        unconverged_steps,
+        max_all_n,
     })
 }
 
 /// The force threshold the paper's way: just above the demonstrations' largest tip force.
 /// The paper saw at most 0.80 N and chose 0.85 N, a margin of 1/16 of the maximum; we use the
-/// same relative margin: `max × 17/16` (`None` without steps).
+/// same relative margin: `max × 17/16` (`None` without steps). The maximum is over the
+/// converged steps ([`tip_force_stats`]): an unconverged step's reading is not a force the
+/// demonstrator applied.
 pub fn force_threshold_from_demonstrations(d: &Demonstrations) -> Option<f64> {
     tip_force_stats(d).map(|s| s.max_n * 17.0 / 16.0)
 }
@@ -321,6 +337,7 @@ mod tests {
             target_2d_mm: [1.0, std::f64::consts::PI],
             tip_force_n: f,
             tip_force_max_n: f * 1.5,
+            residual_n: Some(1e-4),
             path_length_mm: 100.0 - t as f64 * 5.333_333_333_333_333,
             reward: (t > 0).then_some(RewardTerms {
                 dense: -0.004_666_666_666_666_667,
@@ -419,6 +436,22 @@ mod tests {
         assert!((s.max_n - 0.8).abs() < 1e-12);
         // The paper's case: a maximum of 0.80 N gives 0.85 N.
         assert!((force_threshold_from_demonstrations(&d).unwrap() - 0.85).abs() < 1e-12);
+        assert_eq!(s.unconverged_steps, 0);
+        // An unconverged step's 5 N reading is left out of the rule (counted apart); a
+        // step without a recorded residual (older files) counts as converged.
+        let dir2 = tmpdir("demo-force-unconverged");
+        let mut w = DemoWriter::create(&dir2, &EnvParams::default()).unwrap();
+        let mut c = vec![step(0, 0.0), step(1, 5.0), step(2, 0.6)];
+        c[1].residual_n = Some(0.5);
+        c[2].residual_n = None;
+        w.write_episode(meta("expert"), &a).unwrap();
+        w.write_episode(meta("expert"), &c).unwrap();
+        let d = read_demonstrations(&dir2).unwrap();
+        let s = tip_force_stats(&d).unwrap();
+        assert_eq!((s.samples, s.unconverged_steps), (4, 1));
+        assert!((s.max_n - 0.6).abs() < 1e-12 && (s.max_all_n - 5.0).abs() < 1e-12);
+        assert!((force_threshold_from_demonstrations(&d).unwrap() - 0.6375).abs() < 1e-12);
         let _ = fs::remove_dir_all(&dir);
+        let _ = fs::remove_dir_all(&dir2);
     }
 }

@@ -122,6 +122,11 @@ pub struct StepInfo {
     /// Largest tip force of the leading device over this step's substeps, N.
     #[serde(default)]
     pub lead_tip_force_max_n: f64,
+    /// Largest unbalanced nodal force at the end of the step, N; above
+    /// [`crate::UNCONVERGED_RESIDUAL_N`] the step is unconverged and its force readings are
+    /// not device forces.
+    #[serde(default)]
+    pub residual_n: f64,
     /// Shortest centerline distance from the guidewire tip to the target, mm.
     pub path_length_mm: f64,
     /// Straight-line distance from the guidewire tip to the target, mm.

@@ -43,7 +43,8 @@
 //!
 //! # Rewards ([`RewardKind`], the [`reward`](mod@reward) module)
 //! R1 = −0.005 − 0.001·Δpathlength + 1.0 on success; R2 = learned ([`RewardModel`]);
-//! R3 = R1 + 0.001·R2; R4/R5/R6 = R1/R2/R3 − 0.01·(‖P‖ − 0.85 N) when ‖P‖ > 0.85 N.
+//! R3 = R1 + 0.001·R2; R4/R5/R6 = R1/R2/R3 − 0.01·(‖P‖ − threshold) when ‖P‖ > threshold
+//! (default [`DEFAULT_FORCE_THRESHOLD_N`], 29.6 mN: the paper's rule on our demonstrations).
 //!
 //! # Parts
 //! Each stage of a step is a plain function ([`observation`], [`terminal`], [`truncation`],
@@ -120,11 +121,13 @@ pub use params::{AugmentParams, EnvParams, TargetSubset, TipForceSample};
 pub use physics_sim::PhysicsSim;
 pub use picture::{episode_case, episode_picture};
 pub use projection::ProjectionParams;
-pub use reward::{reward, RewardInputs, RewardKind, RewardModel, RewardTerms};
+pub use reward::{
+    reward, RewardInputs, RewardKind, RewardModel, RewardTerms, DEFAULT_FORCE_THRESHOLD_N,
+};
 pub use rollout::{run_episode, EpisodeLog, CONTROLLER_SEED_STREAM};
 pub use sim::{
     Device, DeviceCommand, DeviceStart, DeviceState, DeviceVelocity, SimFailure, SimSnapshot,
-    Simulator,
+    Simulator, UNCONVERGED_RESIDUAL_N,
 };
 pub use stub::{StubParams, StubSim};
 pub use vec_env::{derive_seed, VecEnv, VecStep};

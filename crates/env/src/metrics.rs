@@ -85,6 +85,14 @@ pub struct EpisodeMetrics {
     /// Sum of R1 over the steps (the episode's return under R1, whatever the reward kind).
     #[serde(default)]
     pub dense_return: f64,
+    /// Steps that ended unconverged (unbalanced force above
+    /// [`crate::UNCONVERGED_RESIDUAL_N`]): their force readings are not device forces.
+    #[serde(default)]
+    pub unconverged_steps: usize,
+    /// Largest guidewire tip force reading over the converged steps, N (`max_tip_force_n`
+    /// without the unconverged steps' readings).
+    #[serde(default)]
+    pub max_equilibrium_tip_force_n: f64,
     /// Distance travelled by the guidewire tip, mm.
     pub trajectory_length_mm: f64,
     /// The guidewire tip entered a wrong branch at some step.
@@ -115,6 +123,8 @@ pub struct EpisodeRecorder {
     penalty_sum: f64,
     penalty_max: f64,
     dense_return: f64,
+    unconverged_steps: usize,
+    equilibrium_force_max: f64,
     trajectory_mm: f64,
     wrong_branch: bool,
     episode_return: f64,
@@ -137,6 +147,8 @@ pub struct StepRecord {
     pub force_penalty: f64,
     /// The step's R1.
     pub dense_reward: f64,
+    /// The step's largest unbalanced nodal force, N.
+    pub residual_n: f64,
     /// Path length after the step, mm.
     pub path_length_mm: f64,
     /// The tip is in a wrong branch after the step.
@@ -166,6 +178,8 @@ impl EpisodeRecorder {
             penalty_sum: 0.0,
             penalty_max: 0.0,
             dense_return: 0.0,
+            unconverged_steps: 0,
+            equilibrium_force_max: 0.0,
             trajectory_mm: 0.0,
             wrong_branch: false,
             episode_return: 0.0,
@@ -191,6 +205,11 @@ impl EpisodeRecorder {
         self.penalty_sum += s.force_penalty;
         self.penalty_max = self.penalty_max.max(s.force_penalty);
         self.dense_return += s.dense_reward;
+        if s.residual_n > crate::UNCONVERGED_RESIDUAL_N {
+            self.unconverged_steps += 1;
+        } else {
+            self.equilibrium_force_max = self.equilibrium_force_max.max(s.tip_force_n);
+        }
         self.trajectory_mm += s.tip_mm.distance(self.last_tip_mm);
         self.last_tip_mm = s.tip_mm;
         self.final_path_length_mm = s.path_length_mm;
@@ -242,6 +261,8 @@ impl EpisodeRecorder {
             force_penalty_sum: self.penalty_sum,
             max_force_penalty: self.penalty_max,
             dense_return: self.dense_return,
+            unconverged_steps: self.unconverged_steps,
+            max_equilibrium_tip_force_n: self.equilibrium_force_max,
             trajectory_length_mm: self.trajectory_mm,
             wrong_branch_entered: self.wrong_branch,
             truncation,
@@ -301,6 +322,11 @@ pub struct MetricsSummary {
     pub dense_reward_per_step: f64,
     /// Mean of R1's progress term −0.001·Δpathlength over all steps.
     pub progress_reward_per_step: f64,
+    /// Share of all steps that ended unconverged (see
+    /// [`EpisodeMetrics::unconverged_steps`]), 0–1.
+    pub unconverged_step_share: f64,
+    /// Largest guidewire tip force reading over the converged steps of any episode, N.
+    pub max_equilibrium_tip_force_n: f64,
     /// Mean trajectory length of the guidewire tip, mm.
     pub trajectory_length_mm: f64,
     /// Its SD, mm.
@@ -324,7 +350,7 @@ pub struct MetricsSummary {
 impl MetricsSummary {
     /// Every field, in declaration order, named as in JSON: the columns a table of summaries
     /// (the learner's `metrics.csv`) writes after its own.
-    pub const FIELDS: [&'static str; 31] = [
+    pub const FIELDS: [&'static str; 33] = [
         "episodes",
         "success_rate",
         "success_rate_sd",
@@ -347,6 +373,8 @@ impl MetricsSummary {
         "max_force_penalty",
         "dense_reward_per_step",
         "progress_reward_per_step",
+        "unconverged_step_share",
+        "max_equilibrium_tip_force_n",
         "trajectory_length_mm",
         "trajectory_length_mm_sd",
         "steps",
@@ -475,6 +503,8 @@ pub fn summarise(eps: &[EpisodeMetrics]) -> MetricsSummary {
         progress_reward_per_step: per_step(&|e| {
             crate::reward::PATH_WEIGHT_PER_MM * (e.initial_path_length_mm - e.final_path_length_mm)
         }),
+        unconverged_step_share: per_step(&|e| e.unconverged_steps as f64),
+        max_equilibrium_tip_force_n: max_of(&|e| e.max_equilibrium_tip_force_n),
         trajectory_length_mm: traj,
         trajectory_length_mm_sd: traj_sd,
         steps,
@@ -508,7 +538,7 @@ mod tests {
 
     fn step(z: f64, f: f64, fmax: f64, path: f64, wrong: bool, r: f64) -> StepRecord {
         // The catheter reads 0.1 N more than the wire, the wire leads, the threshold is
-        // 0.3 N, and the reward is R1.
+        // 0.3 N, the reward is R1, and a step above 0.6 N is unconverged.
         StepRecord {
             tip_mm: DVec3::new(0.0, 0.0, z),
             tip_force_n: f,
@@ -517,6 +547,7 @@ mod tests {
             lead_tip_force_n: f,
             force_penalty: crate::reward::force_penalty(f, 0.3),
             dense_reward: r,
+            residual_n: if f > 0.6 { 0.05 } else { 0.001 },
             path_length_mm: path,
             wrong_branch: wrong,
             reward: r,
@@ -572,6 +603,11 @@ mod tests {
         close(a.dense_return, 1.001);
         assert_eq!(b.force_penalised_steps, 0);
         close(b.force_penalty_sum, 0.0);
+        // the 0.7 N step is unconverged (residual 50 mN): not an equilibrium force
+        assert_eq!(a.unconverged_steps, 1);
+        close(a.max_equilibrium_tip_force_n, 0.4);
+        assert_eq!(b.unconverged_steps, 0);
+        close(b.max_equilibrium_tip_force_n, 0.2);
     }
 
     #[test]
@@ -606,6 +642,8 @@ mod tests {
         close(s.max_force_penalty, 0.004);
         close(s.dense_reward_per_step, 1.011 / 5.0);
         close(s.progress_reward_per_step, 0.0072);
+        close(s.unconverged_step_share, 0.2);
+        close(s.max_equilibrium_tip_force_n, 0.4);
         let json = serde_json::to_value(&s).unwrap();
         for key in [
             "episodes",

@@ -222,6 +222,7 @@ mod tests {
             catheter_tip_force_max_n: 0.0,
             lead_tip_force_n: 0.0,
             lead_tip_force_max_n: 0.0,
+            residual_n: 0.0,
             guidewire_shape_mm: Vec::new(),
             catheter_shape_mm: Vec::new(),
         }

@@ -31,9 +31,11 @@ pub struct EnvParams {
     pub targets: TargetSubset,
     /// Reward function R1 … R6. Default: R1.
     pub reward: RewardKind,
-    /// Guidewire tip force above which R4–R6 penalise, N. Default: 0.85 (the paper's value,
-    /// just above the largest tip force in its demonstrations). Set it from our own
-    /// demonstrations with [`crate::force_threshold_from_demonstrations`].
+    /// Guidewire tip force above which R4–R6 penalise, N. Default: 0.0296
+    /// ([`crate::DEFAULT_FORCE_THRESHOLD_N`]: the paper's rule, just above the largest tip
+    /// force in the demonstrations, applied to the expert's demonstrations on these devices;
+    /// the paper's own 0.85 N is never reached here). Recompute it for other devices or
+    /// anatomy with `endonav demo stats` ([`crate::force_threshold_from_demonstrations`]).
     pub force_threshold_n: f64,
     /// Which tip force reading a step's force penalty and force metrics use.
     /// Default: end of step.
@@ -86,7 +88,7 @@ impl Default for EnvParams {
             sides: Side::BOTH.to_vec(),
             targets: TargetSubset::All,
             reward: RewardKind::R1,
-            force_threshold_n: 0.85,
+            force_threshold_n: crate::reward::DEFAULT_FORCE_THRESHOLD_N,
             force_sample: TipForceSample::EndOfStep,
             success_radius_mm: 5.0,
             max_steps: 200,
@@ -341,7 +343,7 @@ mod tests {
         assert_eq!(p.max_steps, 200);
         assert!((p.dt_s() - 1.0 / 7.5).abs() < 1e-15);
         assert!((p.max_rotation_rad_s() - std::f64::consts::PI).abs() < 1e-12);
-        assert_eq!(p.force_threshold_n, 0.85);
+        assert_eq!(p.force_threshold_n, 0.0296);
         assert_eq!(p.success_radius_mm, 5.0);
     }
 

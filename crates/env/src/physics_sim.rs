@@ -88,6 +88,7 @@ impl PhysicsSim {
             catheter_tip_force_max_n: out.map_or(fc, |o| o.catheter_tip_force_max_n).max(fc),
             lead_tip_force_n: fl,
             lead_tip_force_max_n: out.map_or(fl, |o| o.lead_tip_force_max_n).max(fl),
+            residual_n: out.map_or(0.0, |o| o.stats.residual_n),
             guidewire_shape_mm: shape,
             catheter_shape_mm: cath_shape,
         }

@@ -6,7 +6,8 @@
 //! - R2 = the learned (IRL) reward of the episode's side, from a [`RewardModel`].
 //! - R3 = R1 + 0.001·R2.
 //! - R4, R5, R6 = R1, R2, R3 − 0.01·(‖P‖ − threshold) when the guidewire tip force
-//!   ‖P‖ > threshold (0.85 N by default), else unchanged.
+//!   ‖P‖ > threshold ([`DEFAULT_FORCE_THRESHOLD_N`] = 29.6 mN by default, derived from our
+//!   demonstrations as the paper derived its 0.85 N from its own), else unchanged.
 //!
 //! Why a hook instead of a network here: the learned reward comes from a later stage (the
 //! agent crate's IRL); the env only needs a value per observation, so any model that
@@ -27,6 +28,16 @@ pub const SUCCESS_BONUS: f64 = 1.0;
 pub const LEARNED_WEIGHT: f64 = 0.001;
 /// R4–R6's weight on the force excess, per N (paper Eq. 4).
 pub const FORCE_WEIGHT_PER_N: f64 = 0.01;
+/// R4–R6's default force threshold, N: 29.6 mN, the paper's rule (just above the largest
+/// tip force of the demonstrations, `max × 17/16`, [`crate::force_threshold_from_demonstrations`])
+/// applied to ours with the honest tip force (the wire's distal 3 mm, covered or not):
+/// `endonav demo record --per-case 4 --out demos/` (the expert, vasc01–vasc10, 80
+/// successful episodes, 7 255 steps, `paper` devices, 2026-12-18) then `endonav demo stats
+/// demos/`: largest converged reading 27.87 mN. The 1 424 unconverged steps (residual above
+/// [`crate::UNCONVERGED_RESIDUAL_N`]) are left out: their readings reach 1.66 N and are no
+/// device force. The paper's own 0.85 N is 29× above anything our devices produce at
+/// equilibrium (docs/demonstrations.md says why), so with it R4–R6 would equal R1–R3.
+pub const DEFAULT_FORCE_THRESHOLD_N: f64 = 0.0296;
 
 /// Which reward function.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]

@@ -66,6 +66,7 @@ fn record<S: Simulator>(
             |o| o.info.tip_force_n,
         ),
         tip_force_max_n: snap.tip_force_max_n,
+        residual_n: Some(snap.residual_n),
         path_length_mm: env.path_length_mm().expect("an episode is running"),
         reward: out.map(|o| o.info.reward_terms),
         terminated: out.is_some_and(|o| o.terminated),

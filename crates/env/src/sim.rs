@@ -47,6 +47,14 @@ impl DeviceState {
     }
 }
 
+/// A step whose unbalanced nodal force ([`SimSnapshot::residual_n`]) exceeds this is
+/// *unconverged*: its wall forces are not balanced and its tip force readings can be far
+/// above any equilibrium value (single end-of-step readings of 1–9 N while the drive pushes
+/// with ≈ 5 mN, see docs/devices.md, "Caveat"), N. 20 mN: 10× the solver's settle
+/// tolerance (`SolverParams::settle_residual_n`, 2 mN) and a fifth of the drive's slip force
+/// (0.1 N); the physics docs' measurement found 13 of 16 readings above 0.1 N beyond it.
+pub const UNCONVERGED_RESIDUAL_N: f64 = 0.02;
+
 /// The devices after a reset or a control step: all the env ever reads from a simulator.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SimSnapshot {
@@ -75,6 +83,11 @@ pub struct SimSnapshot {
     /// substeps of the step, N (≥ `lead_tip_force_n`).
     #[serde(default)]
     pub lead_tip_force_max_n: f64,
+    /// Largest unbalanced nodal force at the end of the step, N: how far the forces above
+    /// are from an equilibrium (0 from simulators that solve exactly, and at reset). A
+    /// reading of a step above [`UNCONVERGED_RESIDUAL_N`] is not a device force.
+    #[serde(default)]
+    pub residual_n: f64,
     /// Guidewire centerline nodes from the tip proximally, mm (privileged: for the scripted
     /// expert and pictures, never in observations). May be empty.
     pub guidewire_shape_mm: Vec<DVec3>,
@@ -121,6 +134,7 @@ impl SimSnapshot {
             self.catheter_tip_force_max_n,
             self.lead_tip_force_n,
             self.lead_tip_force_max_n,
+            self.residual_n,
         ]
         .iter()
         .all(|f| f.is_finite())

@@ -112,6 +112,8 @@ impl StubSim {
             catheter_tip_force_max_n: 0.0,
             lead_tip_force_n: if wire_leads { tip_force_n } else { 0.0 },
             lead_tip_force_max_n: if wire_leads { tip_force_max_n } else { 0.0 },
+            // the stub's forces are exact
+            residual_n: 0.0,
             guidewire_shape_mm: guidewire.tracking_mm.to_vec(),
             catheter_shape_mm: catheter.tracking_mm.to_vec(),
         }

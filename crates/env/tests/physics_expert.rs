@@ -91,3 +91,35 @@ fn physics_episodes_replay_bit_for_bit() {
     let snap = a.snapshot().unwrap();
     assert!(snap.tip_force_n >= 0.0 && snap.tip_force_max_n >= snap.tip_force_n);
 }
+
+/// Issue 12: R4–R6's default threshold is the paper's rule (just above the largest
+/// demonstrated tip force) applied to the expert on these devices. Demonstrations recorded
+/// here the way `endonav demo record` does must give a threshold at or below the default
+/// (else the default is stale: recompute it, docs/demonstrations.md), and of its order (a
+/// tenth of it at least: else the default no longer follows the devices' forces).
+#[test]
+fn default_force_threshold_follows_the_experts_demonstrated_forces() {
+    let names = ["vasc01", "vasc03", "vasc07", "vasc09"];
+    let mut env = env_on(&names);
+    let dir = std::env::temp_dir().join(format!("endonav-threshold-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let mut w = env::DemoWriter::create(&dir, env.params()).unwrap();
+    for i in 0..names.len() {
+        for k in 0..2 {
+            let log = run_episode(&mut env, &mut Expert::default(), Some(spec(i, k)), k as u64)
+                .unwrap();
+            w.write_episode(log.meta(), &log.steps).unwrap();
+        }
+    }
+    let d = env::read_demonstrations(&dir).unwrap();
+    let rule = env::force_threshold_from_demonstrations(&d).unwrap();
+    let _ = std::fs::remove_dir_all(&dir);
+    let default = env::DEFAULT_FORCE_THRESHOLD_N;
+    assert_eq!(EnvParams::default().force_threshold_n, default);
+    assert!(
+        rule <= default && rule >= 0.1 * default,
+        "the rule gives {:.2} mN on 8 demonstrations, the default is {:.2} mN",
+        1e3 * rule,
+        1e3 * default
+    );
+}
