@@ -121,7 +121,8 @@ class CerebralMTEnv(gym.Env):
         max_steps (alias max_episode_steps): the env's own step limit. Through
             ``gymnasium.make``, ``max_episode_steps=`` instead adds Gymnasium's TimeLimit
             wrapper on top (which does not fill ``truncation_reason``).
-        force_threshold_n: R4's force threshold, N (default 0.85).
+        force_threshold_n: R4–R6's force threshold, N (default 0.0296, the paper's rule on
+            the expert's demonstrations: docs/demonstrations.md).
         physics: dict of device-mechanics settings, the ``[physics]`` table of a task file:
             ``preset`` (a scene, e.g. ``"steve-dualdevice"``), ``friction``, ``guidewire`` /
             ``catheter`` (a device preset name or every field), ``mesh``, ``solver``, ...;

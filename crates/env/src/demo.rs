@@ -288,7 +288,10 @@ pub struct TipForceStats {
 /// Tip force statistics over all steps of all episodes (`None` without steps).
 pub fn tip_force_stats(d: &Demonstrations) -> Option<TipForceStats> {
     let all = || d.episodes.iter().flat_map(|e| e.steps.iter().skip(1));
-    let converged = |s: &&DemoStep| s.residual_n.is_none_or(|r| r <= crate::UNCONVERGED_RESIDUAL_N);
+    let converged = |s: &&DemoStep| {
+        s.residual_n
+            .is_none_or(|r| r <= crate::UNCONVERGED_RESIDUAL_N)
+    };
     let mut f: Vec<f64> = all().filter(converged).map(|s| s.tip_force_n).collect();
     let max_all_n = all().map(|s| s.tip_force_n).fold(0.0, f64::max);
     let unconverged_steps = all().count() - f.len();

@@ -100,8 +100,8 @@ pub use demo::{
 };
 pub use env::Env;
 pub use episode::{
-    terminal, tip_force_reading, tip_force_readings, truncation, EpisodeSpec, ResetInfo,
-    StepInfo, StepOutcome, TipForceReadings, TruncationReason,
+    terminal, tip_force_reading, tip_force_readings, truncation, EpisodeSpec, ResetInfo, StepInfo,
+    StepOutcome, TipForceReadings, TruncationReason,
 };
 pub use error::{EnvError, Result};
 pub use expert::{Expert, ExpertParams};

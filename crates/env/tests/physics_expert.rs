@@ -106,8 +106,8 @@ fn default_force_threshold_follows_the_experts_demonstrated_forces() {
     let mut w = env::DemoWriter::create(&dir, env.params()).unwrap();
     for i in 0..names.len() {
         for k in 0..2 {
-            let log = run_episode(&mut env, &mut Expert::default(), Some(spec(i, k)), k as u64)
-                .unwrap();
+            let log =
+                run_episode(&mut env, &mut Expert::default(), Some(spec(i, k)), k as u64).unwrap();
             w.write_episode(log.meta(), &log.steps).unwrap();
         }
     }
