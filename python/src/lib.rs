@@ -279,8 +279,8 @@ impl Core {
     /// The evaluation protocol of `endonav eval` on this env's task and cases: `episodes`
     /// episodes per case from the schedule of base seed `seed` (sides alternate, targets
     /// cycle, rotations from each episode's seed), run by the named scripted `controller`
-    /// (`expert`, `random`, `push`) and, with `baselines`, by the baselines on the same
-    /// episodes; in parallel in Rust, GIL released. Returns the report `endonav eval
+    /// (`expert`, `random`, `push`, `wire-lead`) and, with `baselines`, by the baselines on
+    /// the same episodes; in parallel in Rust, GIL released. Returns the report `endonav eval
     /// --json` prints, as a dict: `overall`, `per_case` (by case key: the name, or
     /// `name#k` when cases share a name), `cases` (key, name, source), `baselines`, ...
     #[pyo3(signature = (controller="expert", episodes=10, seed=0, baselines=false))]
