@@ -137,8 +137,8 @@ class CerebralMTEnv(gym.Env):
         max_steps (alias max_episode_steps): the env's own step limit. Through
             ``gymnasium.make``, ``max_episode_steps=`` instead adds Gymnasium's TimeLimit
             wrapper on top (which does not fill ``truncation_reason``).
-        force_threshold_n: R4–R6's force threshold, N (default 0.85; ``endonav demo stats``
-            prints the one the paper's rule gives for a demonstration set).
+        force_threshold_n: R4–R6's force threshold, N (default 0.0296, the paper's rule on
+            the expert's demonstrations: docs/demonstrations.md).
         physics: dict of device-mechanics settings, the ``[physics]`` table of a task file:
             ``preset`` (a scene, e.g. ``"steve-dualdevice"``), ``friction``, ``guidewire`` /
             ``catheter`` (a device preset name or every field), ``mesh``, ``solver``, ...;
@@ -297,8 +297,9 @@ def evaluate(env: gym.Env, controller: str = "expert", episodes: int = 10, seed:
 
     ``episodes`` per case from the schedule of base seed ``seed`` (sides alternate, targets
     cycle through the configured subset, initial rotations from each episode's seed), run
-    by ``controller`` (``"expert"``, ``"random"`` or ``"push"``) and, with ``baselines``,
-    by the random and push-only baselines on the same episodes; ``env`` itself is left
+    by ``controller`` (``"expert"``, ``"random"``, ``"push"`` or ``"wire-lead"``) and, with
+    ``baselines``, by the baselines (``random``, ``push``, ``wire-lead``: the list
+    ``env::evaluation::BASELINES``) on the same episodes; ``env`` itself is left
     untouched. Returns the report ``endonav eval --json`` prints: ``overall``,
     ``per_case`` keyed by case key (the case's name, or ``name#k`` when several cases
     share a name), ``cases`` (each key's name and source), ``baselines``, ``seed``, ``env``.

@@ -43,7 +43,8 @@
 //!
 //! # Rewards ([`RewardKind`], the [`reward`](mod@reward) module)
 //! R1 = −0.005 − 0.001·Δpathlength + 1.0 on success; R2 = learned ([`RewardModel`]);
-//! R3 = R1 + 0.001·R2; R4/R5/R6 = R1/R2/R3 − 0.01·(‖P‖ − 0.85 N) when ‖P‖ > 0.85 N.
+//! R3 = R1 + 0.001·R2; R4/R5/R6 = R1/R2/R3 − 0.01·(‖P‖ − threshold) when ‖P‖ > threshold
+//! (default [`DEFAULT_FORCE_THRESHOLD_N`], 29.6 mN: the paper's rule on our demonstrations).
 //!
 //! # Parts
 //! Each stage of a step is a plain function ([`observation`], [`terminal`], [`truncation`],
@@ -90,7 +91,7 @@ pub use action::{
     GUIDEWIRE_ROTATION, GUIDEWIRE_TRANSLATION,
 };
 pub use cases::{case_keys, is_case_path, load_case, CaseData, CaseEntry, CaseSet};
-pub use controller::{Controller, ControllerInput, PushOnly, RandomController};
+pub use controller::{Controller, ControllerInput, PushOnly, RandomController, WireLeadPush};
 pub use course::{CenterlineLocation, Centerlines, Course, SideBranch};
 pub use demo::{
     force_threshold_from_demonstrations, read_demonstrations, tip_force_stats, DemoEpisode,
@@ -99,8 +100,8 @@ pub use demo::{
 };
 pub use env::Env;
 pub use episode::{
-    terminal, tip_force_reading, truncation, EpisodeSpec, ResetInfo, StepInfo, StepOutcome,
-    TruncationReason,
+    terminal, tip_force_reading, tip_force_readings, truncation, EpisodeSpec, ResetInfo, StepInfo,
+    StepOutcome, TipForceReadings, TruncationReason,
 };
 pub use error::{EnvError, Result};
 pub use expert::{Expert, ExpertParams};
@@ -120,11 +121,13 @@ pub use params::{AugmentParams, EnvParams, TargetSubset, TipForceSample};
 pub use physics_sim::PhysicsSim;
 pub use picture::{episode_case, episode_picture};
 pub use projection::ProjectionParams;
-pub use reward::{reward, RewardInputs, RewardKind, RewardModel, RewardTerms};
+pub use reward::{
+    reward, RewardInputs, RewardKind, RewardModel, RewardTerms, DEFAULT_FORCE_THRESHOLD_N,
+};
 pub use rollout::{run_episode, EpisodeLog, CONTROLLER_SEED_STREAM};
 pub use sim::{
     Device, DeviceCommand, DeviceStart, DeviceState, DeviceVelocity, SimFailure, SimSnapshot,
-    Simulator,
+    Simulator, UNCONVERGED_RESIDUAL_N,
 };
 pub use stub::{StubParams, StubSim};
 pub use vec_env::{derive_seed, VecEnv, VecStep};

@@ -38,9 +38,11 @@ pub struct EnvParams {
     /// the env loads them at construction; R2/R3/R5/R6 need one for every configured side
     /// (the error names the missing `irl_models.<side>`). Default: none.
     pub irl_models: IrlModelPaths,
-    /// Guidewire tip force above which R4–R6 penalise, N. Default: 0.85 (the paper's value,
-    /// just above the largest tip force in its demonstrations). Set it from our own
-    /// demonstrations with [`crate::force_threshold_from_demonstrations`].
+    /// Guidewire tip force above which R4–R6 penalise, N. Default: 0.0296
+    /// ([`crate::DEFAULT_FORCE_THRESHOLD_N`]: the paper's rule, just above the largest tip
+    /// force in the demonstrations, applied to the expert's demonstrations on these devices;
+    /// the paper's own 0.85 N is never reached here). Recompute it for other devices or
+    /// anatomy with `endonav demo stats` ([`crate::force_threshold_from_demonstrations`]).
     pub force_threshold_n: f64,
     /// Which tip force reading a step's force penalty and force metrics use.
     /// Default: end of step.
@@ -94,7 +96,7 @@ impl Default for EnvParams {
             targets: TargetSubset::All,
             reward: RewardKind::R1,
             irl_models: IrlModelPaths::default(),
-            force_threshold_n: 0.85,
+            force_threshold_n: crate::reward::DEFAULT_FORCE_THRESHOLD_N,
             force_sample: TipForceSample::EndOfStep,
             success_radius_mm: 5.0,
             max_steps: 200,
@@ -349,7 +351,7 @@ mod tests {
         assert_eq!(p.max_steps, 200);
         assert!((p.dt_s() - 1.0 / 7.5).abs() < 1e-15);
         assert!((p.max_rotation_rad_s() - std::f64::consts::PI).abs() < 1e-12);
-        assert_eq!(p.force_threshold_n, 0.85);
+        assert_eq!(p.force_threshold_n, 0.0296);
         assert_eq!(p.success_radius_mm, 5.0);
     }
 

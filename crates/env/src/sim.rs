@@ -47,6 +47,14 @@ impl DeviceState {
     }
 }
 
+/// A step whose unbalanced nodal force ([`SimSnapshot::residual_n`]) exceeds this is
+/// *unconverged*: its wall forces are not balanced and its tip force readings can be far
+/// above any equilibrium value (single end-of-step readings of 1–9 N while the drive pushes
+/// with ≈ 5 mN, see docs/devices.md, "Caveat"), N. 20 mN: 10× the solver's settle
+/// tolerance (`SolverParams::settle_residual_n`, 2 mN) and a fifth of the drive's slip force
+/// (0.1 N); the physics docs' measurement found 13 of 16 readings above 0.1 N beyond it.
+pub const UNCONVERGED_RESIDUAL_N: f64 = 0.02;
+
 /// The devices after a reset or a control step: all the env ever reads from a simulator.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SimSnapshot {
@@ -63,10 +71,23 @@ pub struct SimSnapshot {
     /// the step, N (0 from simulators that do not resolve it).
     #[serde(default)]
     pub catheter_tip_force_n: f64,
+    /// Largest catheter tip force over the solver substeps of the step, N (≥
+    /// `catheter_tip_force_n`).
+    #[serde(default)]
+    pub catheter_tip_force_max_n: f64,
     /// Magnitude of the tip force of whichever device leads (its tip distal; the guidewire
     /// when level) at the end of the step, N.
     #[serde(default)]
     pub lead_tip_force_n: f64,
+    /// Largest tip force of the leading device (whichever led then) over the solver
+    /// substeps of the step, N (≥ `lead_tip_force_n`).
+    #[serde(default)]
+    pub lead_tip_force_max_n: f64,
+    /// Largest unbalanced nodal force at the end of the step, N: how far the forces above
+    /// are from an equilibrium (0 from simulators that solve exactly, and at reset). A
+    /// reading of a step above [`UNCONVERGED_RESIDUAL_N`] is not a device force.
+    #[serde(default)]
+    pub residual_n: f64,
     /// Guidewire centerline nodes from the tip proximally, mm (privileged: for the scripted
     /// expert and pictures, never in observations). May be empty.
     pub guidewire_shape_mm: Vec<DVec3>,
@@ -90,14 +111,33 @@ impl SimSnapshot {
         self.guidewire.tip_mm()
     }
 
+    /// The device whose tip is distal: the one inserted farther (the guidewire when level),
+    /// as the physics' `Sim::leading_device`.
+    pub fn leading_device(&self) -> Device {
+        if self.guidewire.inserted_mm >= self.catheter.inserted_mm {
+            Device::Guidewire
+        } else {
+            Device::Catheter
+        }
+    }
+
     /// True when every coordinate and force is finite.
     pub fn is_finite(&self) -> bool {
         [&self.catheter, &self.guidewire].iter().all(|d| {
             d.tracking_mm.iter().all(|p| p.is_finite())
                 && d.inserted_mm.is_finite()
                 && d.rotation_rad.is_finite()
-        }) && self.tip_force_n.is_finite()
-            && self.tip_force_max_n.is_finite()
+        }) && [
+            self.tip_force_n,
+            self.tip_force_max_n,
+            self.catheter_tip_force_n,
+            self.catheter_tip_force_max_n,
+            self.lead_tip_force_n,
+            self.lead_tip_force_max_n,
+            self.residual_n,
+        ]
+        .iter()
+        .all(|f| f.is_finite())
     }
 }
 
