@@ -11,7 +11,9 @@ use super::curves::{hermite_dirs, perpendicular, resample, smoothstep, turn, Pen
 use super::ica::BuiltIca;
 use super::{Draw, GeneratorParams, SharedDraws, SideDraws};
 use crate::error::Result;
-use crate::tree::{Artery, Branch, BranchEnd, BranchId, Joint, Label, Side, VesselTree};
+use crate::tree::{
+    Artery, Branch, BranchEnd, BranchId, IcaSegment, Joint, Label, Side, VesselTree,
+};
 
 const LATERAL: DVec3 = DVec3::X;
 const MEDIAL: DVec3 = DVec3::NEG_X;
@@ -22,19 +24,48 @@ const UP: DVec3 = DVec3::Z;
 /// Largest side-branch radius as a fraction of the host radius at the take-off.
 const SIDE_BRANCH_MAX_RATIO: f64 = 0.6;
 
+/// MCA take-off from the ICA axis, mean and SD, degrees: 43.7 ± 9.4° (ICA bifurcation
+/// morphometry, Acta Neurochir, doi 10.1007/s00701-005-0682-4).
+const MCA_MEAN_DEG: f64 = 43.7;
+/// See [`MCA_MEAN_DEG`].
+const MCA_SD_DEG: f64 = 9.4;
+/// Total bifurcation angle (M1–A1), mean and SD, degrees: 143.7 ± 10.7° (same source), so
+/// the ACA leaves the ICA axis at ≈ 100°.
+const BIFURCATION_MEAN_DEG: f64 = 143.7;
+/// See [`BIFURCATION_MEAN_DEG`].
+const BIFURCATION_SD_DEG: f64 = 10.7;
+/// SD of the ACA take-off, degrees (≈ 100 ± 11°, issue 11 / the same source).
+const ACA_SD_DEG: f64 = 11.0;
+/// ICA terminus radius over the M1 origin radius (drawn with SD 0.08, in [1, 1.4]; never
+/// below 1, so the M1's tube starts inside the ICA's). With the ICA's taper and the M1's,
+/// the morphometry's ratio read 2 mm either side of the terminus comes out ≈ 1.16, the ICA
+/// over MCA diameter at the terminus, 2.9 / 2.5 mm (same source); it is reported, not
+/// forced, and Table 1's origin radii stay as given.
+const TERMINUS_RATIO_MEAN: f64 = 1.10;
+/// SD of the M1 length about its mean, mm: 22.5 ± 8.1 mm (reference notes, anatomy
+/// numbers); draws are kept within [0.5, 1.8] × the mean.
+const M1_LENGTH_SD_MM: f64 = 8.1;
+/// Straight first part of the M1 and of the A1, mm: the branch leaves the terminus at its
+/// take-off angle and keeps it over the first millimetres a wire tip meets (the 3–5 mm
+/// chords of the morphometry), then curves.
+const TAKEOFF_LEAD_MM: f64 = 5.5;
+
 /// Random draws for the distal vessels of one side (mm, degrees).
 #[derive(Clone, Debug)]
 pub(crate) struct DistalDraws {
     m1_len: f64,
-    m1_turn_deg: f64,
-    m1_bend_radius: f64,
+    /// MCA take-off from the ICA axis, degrees.
+    mca_takeoff_deg: f64,
+    /// ACA (A1) take-off from the ICA axis, degrees.
+    aca_takeoff_deg: f64,
+    /// ICA terminus radius over the M1 origin radius.
+    pub(crate) terminus_ratio: f64,
     m1_tilt: f64,
     m1_curve_deg: f64,
     m1_curve_up: f64,
     m2_beta_deg: [f64; 2],
     m2_len: [f64; 2],
     m2_back_deg: [f64; 2],
-    a1_angle_deg: f64,
     a1_radius: f64,
     a2_len: f64,
     a2_dx: f64,
@@ -56,12 +87,24 @@ pub(crate) struct DistalDraws {
 impl DistalDraws {
     pub(crate) fn draw(d: &mut Draw, params: &GeneratorParams) -> Self {
         let m1 = params.m1_length_mm;
+        let m1_len = d.normal(m1, M1_LENGTH_SD_MM, 0.5 * m1, 1.8 * m1);
+        // The two take-offs are drawn jointly so that the MCA (43.7 ± 9.4°), the ACA
+        // (≈ 100 ± 11°) and their sum, the total bifurcation angle (143.7 ± 10.7°), all
+        // have their literature spread: Var(M + A) = Var(M) + Var(A) + 2ρ·SD(M)·SD(A)
+        // gives ρ = (10.7² − 9.4² − 11²) / (2 · 9.4 · 11) ≈ −0.46.
+        let (z1, z2) = (d.normal(0.0, 1.0, -2.5, 2.5), d.normal(0.0, 1.0, -2.5, 2.5));
+        let rho = (BIFURCATION_SD_DEG.powi(2) - MCA_SD_DEG.powi(2) - ACA_SD_DEG.powi(2))
+            / (2.0 * MCA_SD_DEG * ACA_SD_DEG);
+        let mca_takeoff_deg = MCA_MEAN_DEG + MCA_SD_DEG * z1;
+        let aca_takeoff_deg =
+            BIFURCATION_MEAN_DEG - MCA_MEAN_DEG + ACA_SD_DEG * (rho * z1 + (1.0 - rho * rho).sqrt() * z2);
         DistalDraws {
-            m1_len: d.normal(m1, 4.0, 0.67 * m1, 1.42 * m1),
-            m1_turn_deg: d.normal(62.0, 6.0, 48.0, 76.0),
-            m1_bend_radius: d.normal(5.0, 0.7, 3.5, 6.5),
+            m1_len,
+            mca_takeoff_deg,
+            aca_takeoff_deg,
+            terminus_ratio: d.normal(TERMINUS_RATIO_MEAN, 0.08, 1.0, 1.4),
             m1_tilt: d.normal(0.0, 0.15, -0.3, 0.3),
-            m1_curve_deg: d.normal(15.0, 8.0, 0.0, 35.0),
+            m1_curve_deg: d.normal(20.0, 8.0, 0.0, 40.0),
             m1_curve_up: d.normal(0.5, 0.3, -0.2, 1.0),
             m2_beta_deg: [
                 d.normal(38.0, 7.0, 25.0, 55.0),
@@ -75,7 +118,6 @@ impl DistalDraws {
                 d.normal(55.0, 12.0, 25.0, 85.0),
                 d.normal(55.0, 12.0, 25.0, 85.0),
             ],
-            a1_angle_deg: d.normal(88.0, 6.0, 74.0, 102.0),
             a1_radius: d.normal(1.05, 0.1, 0.8, 1.3),
             a2_len: d.normal(35.0, 4.0, 25.0, 45.0),
             a2_dx: d.normal(3.0, 1.0, 1.5, 5.0),
@@ -191,13 +233,14 @@ pub(crate) fn build_side(
     let t_end = (ica.points[n - 1] - ica.points[n - 2]).normalize();
     let r_term = ica.radii[n - 1];
 
-    // M1: tangent-continuous with the ICA, a tight turn laterally, then a gentle curve.
+    // M1: leaves the terminus at the MCA take-off angle (laterally), straight over its
+    // first TAKEOFF_LEAD_MM, then a gentle curve over the rest.
     let r_m1 = sd.mca_radius_mm;
-    let bend_r = d.m1_bend_radius.max(2.5 * r_m1);
-    let turn_rad = d.m1_turn_deg.to_radians();
-    let mut pen = Pen::new(term, t_end);
-    pen.arc(bend_r * turn_rad, turn_rad, LATERAL + ANTERIOR * d.m1_tilt);
-    let rest = (d.m1_len - bend_r * turn_rad).max(4.0);
+    let m1_dir0 = turn(t_end, LATERAL + ANTERIOR * d.m1_tilt, d.mca_takeoff_deg.to_radians());
+    let mut pen = Pen::new(term, m1_dir0);
+    let lead = TAKEOFF_LEAD_MM.min(0.4 * d.m1_len);
+    pen.arc(lead, 0.0, LATERAL);
+    let rest = d.m1_len - lead;
     let curve_dir = UP * d.m1_curve_up + POSTERIOR * (1.0 - d.m1_curve_up.abs());
     pen.arc(rest, d.m1_curve_deg.to_radians(), curve_dir);
     let (m1, m1_local) = b.add(
@@ -234,9 +277,12 @@ pub(crate) fn build_side(
 
     // A1: leaves the terminus medially and anteriorly, ends at the A1/A2 junction heading
     // anterior-superior; the A2 continues from there.
-    let a1_dir0 = turn(t_end, MEDIAL + ANTERIOR * 0.6, d.a1_angle_deg.to_radians());
+    let a1_dir0 = turn(t_end, MEDIAL + ANTERIOR * 0.35, d.aca_takeoff_deg.to_radians());
     let j_dir = DVec3::new(0.12, -0.55, 0.85).normalize();
-    let a1_dense = hermite_dirs(term, a1_dir0, junction, j_dir, 1.0);
+    let a1_lead = TAKEOFF_LEAD_MM.min(0.4 * term.distance(junction));
+    let lead_end = term + a1_dir0 * a1_lead;
+    let mut a1_dense = vec![term];
+    a1_dense.extend(hermite_dirs(lead_end, a1_dir0, junction, j_dir, 1.0));
     let r_a2 = 0.95 * d.a1_radius;
     let r_a1 = d.a1_radius.min(0.85 * r_term);
     let a1_radius: Box<dyn Fn(f64) -> f64> = if hypoplastic_a1 {
@@ -275,7 +321,11 @@ pub(crate) fn build_side(
 
     // Side branches of the supraclinoid ICA.
     let h = ica.spacing_mm;
-    let sc_start = ica.segments[3].start_point;
+    let sc_start = ica
+        .segments
+        .iter()
+        .find(|m| m.segment == IcaSegment::Supraclinoid)
+        .map_or(n / 2, |m| m.start_point);
     let at_from_end = |mm: f64| ((n - 1) as f64 - mm / h).round().max(sc_start as f64) as usize;
     let side_branch = |b: &mut Builder,
                        name: &str,

@@ -324,6 +324,14 @@ pub(crate) struct SideDraws {
     pub distal: branches::DistalDraws,
 }
 
+impl SideDraws {
+    /// The ICA radius at the terminus, mm: the M1 origin radius times the drawn terminus
+    /// ratio (≥ 1, so the M1's tube starts inside the ICA's).
+    pub(crate) fn ica_terminus_radius_mm(&self) -> f64 {
+        self.mca_radius_mm * self.distal.terminus_ratio
+    }
+}
+
 /// Draws shared by both sides.
 #[derive(Clone, Debug)]
 pub(crate) struct SharedDraws {
