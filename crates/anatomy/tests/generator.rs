@@ -167,7 +167,7 @@ fn check_junctions(t: &VesselTree, what: &str) {
         let continues = j.host_point + 1 == host.len()
             && matches!(
                 (host.label.artery, child.label.artery),
-                (Artery::Ica, Artery::M1) | (Artery::A1, Artery::A2) | (Artery::PComm, Artery::Pca)
+                (Artery::A1, Artery::A2) | (Artery::PComm, Artery::Pca)
             );
         if continues {
             assert!(
@@ -184,7 +184,9 @@ fn check_junctions(t: &VesselTree, what: &str) {
                 angle.to_degrees(),
                 host.name
             );
-        } else if host.label.artery == Artery::Ica && child.label.artery != Artery::A1 {
+        } else if host.label.artery == Artery::Ica
+            && !matches!(child.label.artery, Artery::A1 | Artery::M1)
+        {
             // Side branches leave the supraclinoid ICA at a real take-off angle.
             let i = j.host_point;
             let ht = (host.points_mm[i + 1] - host.points_mm[i - 1]).normalize();
@@ -311,27 +313,66 @@ fn vessels_meet_only_at_junctions() {
     }
 }
 
+/// Mean and SD of `values` (n ≥ 2).
+fn mean_sd(values: &[f64]) -> (f64, f64) {
+    let n = values.len() as f64;
+    let mean = values.iter().sum::<f64>() / n;
+    let var = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0);
+    (mean, var.sqrt())
+}
+
 #[test]
-fn terminus_angles_are_realistic() {
-    // Literature: ICA–MCA 44 ± 9°, total bifurcation (MCA–ACA) 144 ± 11°.
-    let (mut mca, mut total, mut n) = (0.0, 0.0, 0.0);
-    for seed in 0..100 {
+fn terminus_takeoff_angles_match_the_literature() {
+    // Literature (Acta Neurochir, doi 10.1007/s00701-005-0682-4): MCA 43.7 ± 9.4° off the
+    // ICA axis, total bifurcation (MCA–ACA) 143.7 ± 10.7°, so the ACA ≈ 100°. Measured as a
+    // wire tip meets them: the ICA's last 3 (5) mm against the branch's first 3 (5) mm.
+    // The generator draws within ±2.5 SD, so no sample may leave mean ± 3 SD.
+    let (mut mca3, mut mca5, mut aca3, mut aca5, mut bif) =
+        (vec![], vec![], vec![], vec![], vec![]);
+    for seed in 0..200 {
         let m = morphometry(&default_case(seed));
-        for (a, b) in [
-            (m.r_ica_mca_angle_deg, m.r_mca_aca_angle_deg),
-            (m.l_ica_mca_angle_deg, m.l_mca_aca_angle_deg),
-        ] {
-            let (a, b) = (a.unwrap(), b.unwrap());
-            assert!((20.0..=70.0).contains(&a), "seed {seed}: ICA–MCA {a}°");
-            assert!((105.0..=175.0).contains(&b), "seed {seed}: MCA–ACA {b}°");
-            mca += a;
-            total += b;
-            n += 1.0;
+        for side in Side::BOTH {
+            let s = m.side(side);
+            mca3.push(s.mca_takeoff_3mm_deg.unwrap());
+            mca5.push(s.mca_takeoff_5mm_deg.unwrap());
+            aca3.push(s.aca_takeoff_3mm_deg.unwrap());
+            aca5.push(s.aca_takeoff_5mm_deg.unwrap());
+            bif.push(s.mca_aca_angle_deg.unwrap());
         }
     }
-    let (mca, total) = (mca / n, total / n);
-    assert!((44.0 - mca).abs() < 9.0, "mean ICA–MCA {mca}°");
-    assert!((144.0 - total).abs() < 11.0, "mean MCA–ACA {total}°");
+    for (what, values, mean, sd) in [
+        ("MCA take-off 3 mm", &mca3, 43.7, 9.4),
+        ("MCA take-off 5 mm", &mca5, 43.7, 9.4),
+        ("ACA take-off 3 mm", &aca3, 100.0, 11.0),
+        ("ACA take-off 5 mm", &aca5, 100.0, 11.0),
+        ("total bifurcation", &bif, 143.7, 10.7),
+    ] {
+        let (m, s) = mean_sd(values);
+        // Mean within 0.5 SD of the literature's (the bifurcation reads ≈ 4° below the sum
+        // of the take-offs, the A1 running anteriorly), spread within 0.6–1.4 × its SD.
+        assert!(
+            (m - mean).abs() < 0.5 * sd,
+            "{what}: mean {m:.1}° (literature {mean}°)"
+        );
+        assert!(
+            (0.6 * sd..=1.4 * sd).contains(&s),
+            "{what}: SD {s:.1}° (literature {sd}°)"
+        );
+        for v in values.iter() {
+            assert!(
+                (v - mean).abs() < 3.0 * sd,
+                "{what}: {v:.1}° outside mean ± 3 SD"
+            );
+        }
+    }
+    // The branch leaves at its angle, it does not bend away later: the 3 mm and 5 mm
+    // readings agree (on main before issue 11 the MCA read 16° on 3 mm, 27° on 5 mm).
+    for (a, b) in mca3.iter().zip(&mca5) {
+        assert!(
+            (a - b).abs() < 3.0,
+            "MCA take-off 3 mm {a:.1}° vs 5 mm {b:.1}°"
+        );
+    }
 }
 
 #[test]

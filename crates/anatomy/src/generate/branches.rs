@@ -34,7 +34,8 @@ const MCA_SD_DEG: f64 = 9.4;
 const BIFURCATION_MEAN_DEG: f64 = 143.7;
 /// See [`BIFURCATION_MEAN_DEG`].
 const BIFURCATION_SD_DEG: f64 = 10.7;
-/// SD of the ACA take-off, degrees (≈ 100 ± 11°, issue 11 / the same source).
+/// SD of the ACA take-off, degrees: the source reports the ACA only as the difference
+/// of the two angles above (≈ 100°); its spread is taken as the bifurcation's, ≈ 11°.
 const ACA_SD_DEG: f64 = 11.0;
 /// ICA terminus radius over the M1 origin radius (drawn with SD 0.08, in [1, 1.4]; never
 /// below 1, so the M1's tube starts inside the ICA's). With the ICA's taper and the M1's,
@@ -42,13 +43,20 @@ const ACA_SD_DEG: f64 = 11.0;
 /// over MCA diameter at the terminus, 2.9 / 2.5 mm (same source); it is reported, not
 /// forced, and Table 1's origin radii stay as given.
 const TERMINUS_RATIO_MEAN: f64 = 1.10;
-/// SD of the M1 length about its mean, mm: 22.5 ± 8.1 mm (reference notes, anatomy
-/// numbers); draws are kept within [0.5, 1.8] × the mean.
-const M1_LENGTH_SD_MM: f64 = 8.1;
 /// Straight first part of the M1 and of the A1, mm: the branch leaves the terminus at its
 /// take-off angle and keeps it over the first millimetres a wire tip meets (the 3–5 mm
-/// chords of the morphometry), then curves.
+/// chords of the morphometry), then curves. On the A1 it is at most 0.3 of the chord to
+/// the A1/A2 junction (≈ 4 mm), so that the rest can still turn to the junction without a
+/// bend tighter than its lumen; the Hermite curve after it starts with the same tangent.
 const TAKEOFF_LEAD_MM: f64 = 5.5;
+/// Arc over which the M1, after its straight take-off, turns on into its horizontal
+/// (sphenoidal) course, mm: ≈ the arc of the M1's single bend before issue 11 (5 mm radius
+/// × 62°), so a 40° turn bends at ≈ 8.6 mm radius, far above the M1 lumen (0.9–1.9 mm).
+const M1_TURN_MM: f64 = 6.0;
+/// Chord over the ICA's last millimetres whose direction is the axis the take-off angles
+/// are drawn from, mm: 4 mm, between the morphometry's 3 and 5 mm chords
+/// ([`crate::morphometry::TAKEOFF_CHORDS_MM`]).
+const APPROACH_CHORD_MM: f64 = 4.0;
 
 /// Random draws for the distal vessels of one side (mm, degrees).
 #[derive(Clone, Debug)]
@@ -61,6 +69,8 @@ pub(crate) struct DistalDraws {
     /// ICA terminus radius over the M1 origin radius.
     pub(crate) terminus_ratio: f64,
     m1_tilt: f64,
+    /// Total turn of the M1 from the ICA axis into its horizontal course, degrees.
+    m1_turn_deg: f64,
     m1_curve_deg: f64,
     m1_curve_up: f64,
     m2_beta_deg: [f64; 2],
@@ -87,24 +97,31 @@ pub(crate) struct DistalDraws {
 impl DistalDraws {
     pub(crate) fn draw(d: &mut Draw, params: &GeneratorParams) -> Self {
         let m1 = params.m1_length_mm;
-        let m1_len = d.normal(m1, M1_LENGTH_SD_MM, 0.5 * m1, 1.8 * m1);
+        // SD 4 mm in [0.67, 1.42] × the mean (GeneratorParams::m1_length_mm); the
+        // literature spread (22.5 ± 8.1 mm, docs/anatomy.md) is wider, but a short M1 leaves
+        // no room for ten MCA targets clear of the terminus until issue 11's item 3 (targets
+        // continuing into the M2) lands.
+        let m1_len = d.normal(m1, 4.0, 0.67 * m1, 1.42 * m1);
         // The two take-offs are drawn jointly so that the MCA (43.7 ± 9.4°), the ACA
         // (≈ 100 ± 11°) and their sum, the total bifurcation angle (143.7 ± 10.7°), all
         // have their literature spread: Var(M + A) = Var(M) + Var(A) + 2ρ·SD(M)·SD(A)
-        // gives ρ = (10.7² − 9.4² − 11²) / (2 · 9.4 · 11) ≈ −0.46.
+        // gives ρ = (10.7² − 9.4² − 11²) / (2 · 9.4 · 11) ≈ −0.46. Draws are kept within
+        // ±2.5 SD (MCA 20–67°). The 3D angle between the M1 and the A1 reads ≈ 4° below
+        // the sum, as the A1 also runs anteriorly (≈ 19° off the M1's plane).
         let (z1, z2) = (d.normal(0.0, 1.0, -2.5, 2.5), d.normal(0.0, 1.0, -2.5, 2.5));
         let rho = (BIFURCATION_SD_DEG.powi(2) - MCA_SD_DEG.powi(2) - ACA_SD_DEG.powi(2))
             / (2.0 * MCA_SD_DEG * ACA_SD_DEG);
         let mca_takeoff_deg = MCA_MEAN_DEG + MCA_SD_DEG * z1;
-        let aca_takeoff_deg =
-            BIFURCATION_MEAN_DEG - MCA_MEAN_DEG + ACA_SD_DEG * (rho * z1 + (1.0 - rho * rho).sqrt() * z2);
+        let z_aca = (rho * z1 + (1.0 - rho * rho).sqrt() * z2).clamp(-2.5, 2.5);
+        let aca_takeoff_deg = BIFURCATION_MEAN_DEG - MCA_MEAN_DEG + ACA_SD_DEG * z_aca;
         DistalDraws {
             m1_len,
             mca_takeoff_deg,
             aca_takeoff_deg,
             terminus_ratio: d.normal(TERMINUS_RATIO_MEAN, 0.08, 1.0, 1.4),
             m1_tilt: d.normal(0.0, 0.15, -0.3, 0.3),
-            m1_curve_deg: d.normal(20.0, 8.0, 0.0, 40.0),
+            m1_turn_deg: d.normal(62.0, 6.0, 48.0, 76.0),
+            m1_curve_deg: d.normal(15.0, 8.0, 0.0, 35.0),
             m1_curve_up: d.normal(0.5, 0.3, -0.2, 1.0),
             m2_beta_deg: [
                 d.normal(38.0, 7.0, 25.0, 55.0),
@@ -230,17 +247,25 @@ pub(crate) fn build_side(
         segments: ica.segments.clone(),
     });
     let term = ica.points[n - 1];
-    let t_end = (ica.points[n - 1] - ica.points[n - 2]).normalize();
+    // The ICA axis the take-offs are drawn from: its chord over the last APPROACH_CHORD_MM
+    // (what the morphometry reads on 3 and 5 mm chords), not its last segment's tangent.
+    let back = ((APPROACH_CHORD_MM / ica.spacing_mm).round() as usize).clamp(1, n - 1);
+    let t_end = (ica.points[n - 1] - ica.points[n - 1 - back]).normalize();
     let r_term = ica.radii[n - 1];
 
     // M1: leaves the terminus at the MCA take-off angle (laterally), straight over its
-    // first TAKEOFF_LEAD_MM, then a gentle curve over the rest.
+    // first TAKEOFF_LEAD_MM, turns on over M1_TURN_MM into its horizontal course (in all
+    // m1_turn_deg from the ICA axis, as before issue 11), then a gentle curve over the rest.
     let r_m1 = sd.mca_radius_mm;
-    let m1_dir0 = turn(t_end, LATERAL + ANTERIOR * d.m1_tilt, d.mca_takeoff_deg.to_radians());
+    let lateral = LATERAL + ANTERIOR * d.m1_tilt;
+    let m1_dir0 = turn(t_end, lateral, d.mca_takeoff_deg.to_radians());
     let mut pen = Pen::new(term, m1_dir0);
     let lead = TAKEOFF_LEAD_MM.min(0.4 * d.m1_len);
     pen.arc(lead, 0.0, LATERAL);
-    let rest = d.m1_len - lead;
+    let on = (d.m1_turn_deg - d.mca_takeoff_deg).max(0.0).to_radians();
+    let on_len = M1_TURN_MM.min(0.3 * d.m1_len);
+    pen.arc(on_len, on, lateral);
+    let rest = d.m1_len - lead - on_len;
     let curve_dir = UP * d.m1_curve_up + POSTERIOR * (1.0 - d.m1_curve_up.abs());
     pen.arc(rest, d.m1_curve_deg.to_radians(), curve_dir);
     let (m1, m1_local) = b.add(
@@ -277,9 +302,13 @@ pub(crate) fn build_side(
 
     // A1: leaves the terminus medially and anteriorly, ends at the A1/A2 junction heading
     // anterior-superior; the A2 continues from there.
-    let a1_dir0 = turn(t_end, MEDIAL + ANTERIOR * 0.35, d.aca_takeoff_deg.to_radians());
+    let a1_dir0 = turn(
+        t_end,
+        MEDIAL + ANTERIOR * 0.35,
+        d.aca_takeoff_deg.to_radians(),
+    );
     let j_dir = DVec3::new(0.12, -0.55, 0.85).normalize();
-    let a1_lead = TAKEOFF_LEAD_MM.min(0.4 * term.distance(junction));
+    let a1_lead = TAKEOFF_LEAD_MM.min(0.3 * term.distance(junction));
     let lead_end = term + a1_dir0 * a1_lead;
     let mut a1_dense = vec![term];
     a1_dense.extend(hermite_dirs(lead_end, a1_dir0, junction, j_dir, 1.0));

@@ -33,21 +33,6 @@ const REALIGN_MM: f64 = 25.0;
 /// undone; see [`shaped`]. 1 would keep the neck exactly in place but leave no room for
 /// straight ICAs (tortuosity below ≈1.15); 0 lets a straight ICA's neck drift ≈35 mm forward.
 const SKULL_BASE_RESTORE: f64 = 0.5;
-/// The knob never scales the siphon's turns below this gain: a straight ICA keeps a
-/// literature siphon (C4 bend 87 ± 17°), its tortuosity is taken from the cervical and
-/// petrous course.
-const SIPHON_MIN_GAIN: f64 = 0.6;
-/// See [`natural`]: where the clinoid segment starts between the genu's top landmark (0)
-/// and the supraclinoid mark (1).
-const CLINOID_FRACTION: f64 = 0.4;
-const SIPHON_SCALE: (f64, f64, f64, f64) = (1.0, 0.1, 0.8, 1.25);
-/// Half width of the stretch about the siphon's apex whose turns [`sharpen_genu`] gathers, mm.
-const GENU_GATHER_MM: f64 = 10.0;
-/// Smallest bend radius of a gathered genu, in lumen radii (≥ 1.2 radii even at the
-/// largest curvature gain, 1.15).
-const GENU_MIN_BEND: f64 = 1.4;
-/// Window of the turn whose maximum is the siphon's apex, mm (the morphometry's).
-const TURN_WINDOW_MM: f64 = 10.0;
 /// Bends of the natural course are widened to at least this many lumen radii (so that
 /// even at the largest curvature gain, 1.15, they stay above 1.35 radii).
 const NATURAL_MIN_BEND: f64 = 1.6;
@@ -127,10 +112,6 @@ pub(crate) struct IcaDraws {
     coil_phase: f64,
     coil_turns: f64,
     coil_right_handed: bool,
-    /// How much of the siphon's tightest bend is gathered toward its apex, in [0, 1].
-    genu_sharpness: f64,
-    /// Width (SD) of the gathered bend, mm.
-    genu_width_mm: f64,
 }
 
 impl IcaDraws {
@@ -147,7 +128,7 @@ impl IcaDraws {
         )
         .normalize();
         let supraclinoid_len = d.normal(12.0, 2.0, 9.0, 16.0);
-        let siphon_scale = d.normal(SIPHON_SCALE.0, SIPHON_SCALE.1, SIPHON_SCALE.2, SIPHON_SCALE.3);
+        let siphon_scale = d.normal(1.3, 0.1, 1.1, 1.5);
         let mut siphon_jitter = [(0.0, 0.0); 8];
         for j in &mut siphon_jitter {
             *j = (d.normal(0.0, 0.5, -1.0, 1.0), d.normal(0.0, 0.5, -1.0, 1.0));
@@ -190,8 +171,6 @@ impl IcaDraws {
             coil_phase: d.uniform(0.0, std::f64::consts::TAU),
             coil_turns: d.uniform(1.0, 1.5),
             coil_right_handed: d.chance(0.5),
-            genu_sharpness: d.uniform(0.0, 1.0),
-            genu_width_mm: d.normal(2.5, 0.5, 1.5, 3.5),
         }
     }
 }
@@ -215,13 +194,10 @@ struct Natural {
     skull_base_frame: DQuat,
     /// Weight in [0, 1] (per turn) that keeps the natural shape near the terminus.
     keep: Vec<f64>,
-    /// Weight in [0, 1] (per turn) of the siphon (from 5 mm before the cavernous mark),
-    /// whose curvature the knob never lowers.
-    siphon: Vec<f64>,
     /// Cervical coil envelope and phase (rad) at each point (envelope 0 outside the coil).
     coil: Vec<(f64, f64)>,
-    /// Dense indices where the petrous, cavernous, clinoid and supraclinoid segments start.
-    marks: [usize; 4],
+    /// Dense indices where the petrous, cavernous and supraclinoid segments start.
+    marks: [usize; 3],
     /// +1 or −1: the coil's winding sense.
     coil_handedness: f64,
 }
@@ -323,13 +299,7 @@ fn natural(sd: &SideDraws, taper: f64) -> Natural {
     // Stage 1: a ≈1 mm spline through the landmarks; cmarks[k] is the index of ctrl[k + 1]
     // (o = 0, c1, c2, sb = 3, gp, la = 5, …, c6 = second to last).
     let (coarse, cmarks) = catmull_rom(&ctrl, 1.0);
-    // The top of the anterior genu (the first template point) starts the clinoid segment.
-    let coarse_marks = [
-        cmarks[3],
-        cmarks[5],
-        cmarks[cmarks.len() - 3],
-        cmarks[cmarks.len() - 2],
-    ];
+    let coarse_marks = [cmarks[3], cmarks[5], cmarks[cmarks.len() - 2]];
     // Stage 2: widen any bend tighter than NATURAL_MIN_BEND lumen radii.
     let cum = cumulative(&coarse);
     let len = *cum.last().unwrap();
@@ -347,16 +317,12 @@ fn natural(sd: &SideDraws, taper: f64) -> Natural {
     ctrl.extend_from_slice(&relaxed);
     ctrl.push(relaxed[k - 1] * 2.0 - relaxed[k - 2]);
     let (points, dmarks) = catmull_rom(&ctrl, DENSE_STEP_MM);
-    let mut marks = coarse_marks.map(|m| dmarks[m]);
+    let marks = coarse_marks.map(|m| dmarks[m]);
 
     let cum = cumulative(&points);
     let total = *cum.last().unwrap();
-    // The clinoid segment starts CLINOID_FRACTION of the way from the genu's top landmark
-    // to the supraclinoid mark (the clinoid segment is the short stretch after the genu).
-    let s_clin = cum[marks[2]] + CLINOID_FRACTION * (cum[marks[3]] - cum[marks[2]]);
-    marks[2] = cum.partition_point(|s| *s < s_clin).min(marks[3]);
     let s_cav = cum[marks[1]];
-    let radii: Vec<f64> = cum
+    let radii = cum
         .iter()
         .map(|s| radius_at(*s, total, s_cav, r0, r_end, taper))
         .collect();
@@ -383,7 +349,6 @@ fn natural(sd: &SideDraws, taper: f64) -> Natural {
         turns.push((angle, frame.inverse() * axis));
         frame = (DQuat::from_axis_angle(axis, angle) * frame).normalize();
     }
-    sharpen_genu(&mut turns, &steps, &cum, &radii, marks, sd);
     // Keep the natural curvature near the terminus and below the skull base (the cervical
     // segment keeps its shape; only its coil changes).
     let s_sb = cum[marks[0]];
@@ -395,11 +360,6 @@ fn natural(sd: &SideDraws, taper: f64) -> Natural {
             let neck = smoothstep((s_sb - s) / 5.0);
             end.max(neck)
         })
-        .collect();
-    let s_cav = cum[marks[1]];
-    let siphon = cum[1..cum.len() - 1]
-        .iter()
-        .map(|s| smoothstep((s - (s_cav - 10.0)) / 5.0))
         .collect();
     // Helical coil over [25 mm, skull base − 8 mm] of the cervical segment.
     let (sa, sbm) = (25.0, cum[marks[0]] - 8.0);
@@ -423,94 +383,10 @@ fn natural(sd: &SideDraws, taper: f64) -> Natural {
         end_frame: frame,
         skull_base_frame,
         keep,
-        siphon,
         coil,
         marks,
         coil_handedness: if a.coil_right_handed { 1.0 } else { -1.0 },
     }
-}
-
-/// Gather the siphon's tightest bend toward its apex (see [`GENU_GATHER_MM`]).
-///
-/// Why: a spline through landmarks spreads every bend over its neighbours, so its siphons
-/// turn at most ≈ 60–75° over 10 mm, while CTA-derived siphons with a tight loop turn
-/// 95–110° (issue 11) and the angled (V) class has a sharp anterior genu. The turn angles
-/// within ±[`GENU_GATHER_MM`] of the apex (the largest 10 mm turn between the cavernous
-/// mark and the supraclinoid segment) are redistributed toward a Gaussian of the drawn
-/// width about it, keeping their sum (so the limbs either side, and the C4/C5 bends read
-/// between them, keep their directions), each capped so the bend radius stays at least
-/// [`GENU_MIN_BEND`] lumen radii; the drawn sharpness (per shape, [`genu_sharpness`])
-/// blends between the spline's bend and the gathered one.
-fn sharpen_genu(
-    turns: &mut [(f64, DVec3)],
-    steps: &[f64],
-    cum: &[f64],
-    radii: &[f64],
-    marks: [usize; 4],
-    sd: &SideDraws,
-) {
-    let alpha = genu_sharpness(sd.siphon_shape, sd.ica.genu_sharpness);
-    if alpha <= 0.0 || turns.is_empty() {
-        return;
-    }
-    // Turn j sits at dense point j + 1.
-    let at = |j: usize| cum[j + 1];
-    let (from, to) = (cum[marks[1]], cum[marks[3]] + 2.0);
-    let half = 0.5 * TURN_WINDOW_MM;
-    let mut best = (0.0, None);
-    for j in 0..turns.len() {
-        let s = at(j);
-        if s < from || s > to {
-            continue;
-        }
-        let sum: f64 = (0..turns.len())
-            .filter(|&i| (at(i) - s).abs() <= half)
-            .map(|i| turns[i].0)
-            .sum();
-        if sum > best.0 {
-            best = (sum, Some(j));
-        }
-    }
-    let Some(apex) = best.1 else { return };
-    let s0 = at(apex);
-    let near: Vec<usize> = (0..turns.len())
-        .filter(|&i| (at(i) - s0).abs() <= GENU_GATHER_MM)
-        .collect();
-    let total: f64 = near.iter().map(|&i| turns[i].0).sum();
-    let cap = |i: usize| steps[i].min(steps[i + 1]) / (GENU_MIN_BEND * radii[i + 1]);
-    let w = sd.ica.genu_width_mm;
-    let shape = |i: usize| (-(at(i) - s0).powi(2) / (2.0 * w * w)).exp();
-    // Water-filling: the largest scale c with Σ min(cap, c·shape) ≤ total (bisection).
-    let filled = |c: f64| near.iter().map(|&i| cap(i).min(c * shape(i))).sum::<f64>();
-    let (mut lo, mut hi) = (0.0, 1.0);
-    while filled(hi) < total && hi < 1e3 {
-        hi *= 2.0;
-    }
-    for _ in 0..60 {
-        let mid = 0.5 * (lo + hi);
-        if filled(mid) < total {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
-    for &i in &near {
-        let gathered = cap(i).min(lo * shape(i));
-        let old = turns[i].0;
-        turns[i].0 = (1.0 - alpha) * old + alpha * gathered.max(0.0);
-    }
-}
-
-/// How much of the siphon's tightest bend is gathered toward its apex, from the shape and
-/// a uniform draw `u`: the angled (V) class gets a sharp genu (0.75–1), U and S a moderate
-/// one (0.3–0.75), the open C class a mild one (0–0.35).
-fn genu_sharpness(shape: SiphonShape, u: f64) -> f64 {
-    let (lo, hi) = match shape {
-        SiphonShape::V => (0.75, 1.0),
-        SiphonShape::U | SiphonShape::S => (0.3, 0.75),
-        SiphonShape::C => (0.0, 0.35),
-    };
-    lo + (hi - lo) * u
 }
 
 /// Curvature gain at knob `k`: `k` up to 1, then up to [`SIPHON_GAIN_ABOVE_ONE`] more
@@ -548,8 +424,7 @@ fn shaped(nat: &Natural, k: f64) -> Vec<DVec3> {
         let (angle, local_axis) = nat.turns[j];
         if angle != 0.0 {
             let e = nat.keep[j];
-            let w = g + (g.max(SIPHON_MIN_GAIN) - g) * nat.siphon[j];
-            let w = w + (1.0 - w) * e;
+            let w = g + (1.0 - g) * e;
             let axis = frame * local_axis;
             frame = (DQuat::from_axis_angle(axis, -w * angle) * frame).normalize();
         }
@@ -726,12 +601,8 @@ pub(crate) fn build_ica(
             start_point: mark(nat.marks[1]),
         },
         SegmentMark {
-            segment: IcaSegment::Clinoid,
-            start_point: mark(nat.marks[2]),
-        },
-        SegmentMark {
             segment: IcaSegment::Supraclinoid,
-            start_point: mark(nat.marks[3]),
+            start_point: mark(nat.marks[2]),
         },
     ];
     let reached = tortuosity(&points).unwrap_or(f64::NAN);

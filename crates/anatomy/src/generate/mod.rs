@@ -31,10 +31,18 @@
 //! the asked tortuosity to 1e-6. Requests outside `[1.02, 2.5]`, or outside what the drawn
 //! anatomy can reach (typically ≈1.03 to 1.7–2.2), are errors naming the reachable range.
 //!
-//! **Junctions.** Every child branch starts exactly at its host point; continuing branches
-//! (M1 after the ICA, A2 after the A1, PCA after a fetal PComm) start with the host's end
-//! tangent and radius; side branches leave at 65–100° with a radius at most 60 % of the
-//! host's, so the union of tubes is watertight with no step into a child.
+//! **Terminus.** The M1 and the A1 leave the ICA at their take-off angles, drawn from the
+//! literature (MCA 43.7 ± 9.4°, total bifurcation 143.7 ± 10.7°, so the ACA ≈ 100°; Acta
+//! Neurochir, doi 10.1007/s00701-005-0682-4) against the ICA's last 4 mm, and keep them over
+//! their first 5.5 mm (or less on a short branch), where a wire tip meets them and where
+//! `anatomy::morphometry` reads its 3 and 5 mm take-off angles; only then do they curve.
+//! The ICA tapers to a terminus radius 1.0–1.4 × the M1 origin radius (ICA/MCA ≈ 1.16 at
+//! the terminus, same source), so the M1's tube starts inside the ICA's.
+//!
+//! **Junctions.** Every child branch starts exactly at its host point with a radius at most
+//! the host's; continuing branches (A2 after the A1, PCA after a fetal PComm) start with the
+//! host's end tangent and radius; side branches leave at 65–100° with a radius at most 60 %
+//! of the host's, so the union of tubes is watertight with no step into a child.
 
 mod branches;
 mod curves;

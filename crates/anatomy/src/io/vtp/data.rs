@@ -7,7 +7,6 @@ use std::path::Path;
 use super::xml::{err, ArrayRef, VtpFile};
 use crate::error::Result;
 
-
 /// Decode base64 quad by quad, so that separately padded streams concatenated (VTK writes
 /// the compression header and the data that way) decode as one. Whitespace is skipped.
 fn base64_decode(text: &[u8]) -> std::result::Result<Vec<u8>, String> {
