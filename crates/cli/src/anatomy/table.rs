@@ -73,7 +73,7 @@ struct Measure {
     literature: &'static str,
 }
 
-const MEASURES: [Measure; 9] = [
+const MEASURES: [Measure; 10] = [
     Measure {
         title: "MCA 3mm",
         get: |s| s.mca_takeoff_3mm_deg,
@@ -93,6 +93,11 @@ const MEASURES: [Measure; 9] = [
         title: "ACA 5mm",
         get: |s| s.aca_takeoff_5mm_deg,
         literature: "≈ 100 ± 11°",
+    },
+    Measure {
+        title: "M1–A1 10mm",
+        get: |s| s.mca_aca_angle_deg,
+        literature: "143.7 ± 10.7°",
     },
     Measure {
         title: "turn 10mm",
