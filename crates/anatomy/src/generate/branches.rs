@@ -11,7 +11,9 @@ use super::curves::{hermite_dirs, perpendicular, resample, smoothstep, turn, Pen
 use super::ica::BuiltIca;
 use super::{Draw, GeneratorParams, SharedDraws, SideDraws};
 use crate::error::Result;
-use crate::tree::{Artery, Branch, BranchEnd, BranchId, Joint, Label, Side, VesselTree};
+use crate::tree::{
+    Artery, Branch, BranchEnd, BranchId, IcaSegment, Joint, Label, Side, VesselTree,
+};
 
 const LATERAL: DVec3 = DVec3::X;
 const MEDIAL: DVec3 = DVec3::NEG_X;
@@ -22,19 +24,58 @@ const UP: DVec3 = DVec3::Z;
 /// Largest side-branch radius as a fraction of the host radius at the take-off.
 const SIDE_BRANCH_MAX_RATIO: f64 = 0.6;
 
+/// MCA take-off from the ICA axis, mean and SD, degrees: 43.7 ± 9.4° (ICA bifurcation
+/// morphometry, Acta Neurochir, doi 10.1007/s00701-005-0682-4).
+const MCA_MEAN_DEG: f64 = 43.7;
+/// See [`MCA_MEAN_DEG`].
+const MCA_SD_DEG: f64 = 9.4;
+/// Total bifurcation angle (M1–A1), mean and SD, degrees: 143.7 ± 10.7° (same source), so
+/// the ACA leaves the ICA axis at ≈ 100°.
+const BIFURCATION_MEAN_DEG: f64 = 143.7;
+/// See [`BIFURCATION_MEAN_DEG`].
+const BIFURCATION_SD_DEG: f64 = 10.7;
+/// SD of the ACA take-off, degrees: the source reports the ACA only as the difference
+/// of the two angles above (≈ 100°); its spread is taken as the bifurcation's, ≈ 11°.
+const ACA_SD_DEG: f64 = 11.0;
+/// ICA terminus radius over the M1 origin radius (drawn with SD 0.08, in [1, 1.4]; never
+/// below 1, so the M1's tube starts inside the ICA's). With the ICA's taper and the M1's,
+/// the morphometry's ratio read 2 mm either side of the terminus comes out ≈ 1.16, the ICA
+/// over MCA diameter at the terminus, 2.9 / 2.5 mm (same source); it is reported, not
+/// forced, and Table 1's origin radii stay as given.
+const TERMINUS_RATIO_MEAN: f64 = 1.10;
+/// Straight first part of the M1 and of the A1, mm: the branch leaves the terminus at its
+/// take-off angle and keeps it over the first millimetres a wire tip meets (the 3–5 mm
+/// chords of the morphometry), then curves. On the A1 it is at most 0.3 of the chord to
+/// the A1/A2 junction (≈ 4 mm), so that the rest can still turn to the junction without a
+/// bend tighter than its lumen; the Hermite curve after it starts with the same tangent.
+const TAKEOFF_LEAD_MM: f64 = 5.5;
+/// Arc over which the M1, after its straight take-off, turns on into its horizontal
+/// (sphenoidal) course, mm: ≈ the arc of the M1's single bend before issue 11 (5 mm radius
+/// × 62°), so a 40° turn bends at ≈ 8.6 mm radius, far above the M1 lumen (0.9–1.9 mm).
+const M1_TURN_MM: f64 = 6.0;
+/// Chord over the ICA's last millimetres whose direction is the axis the take-off angles
+/// are drawn from, mm: 4 mm, between the morphometry's 3 and 5 mm chords
+/// ([`crate::morphometry::TAKEOFF_CHORDS_MM`]).
+const APPROACH_CHORD_MM: f64 = 4.0;
+
 /// Random draws for the distal vessels of one side (mm, degrees).
 #[derive(Clone, Debug)]
 pub(crate) struct DistalDraws {
     m1_len: f64,
-    m1_turn_deg: f64,
-    m1_bend_radius: f64,
+    /// MCA take-off from the ICA axis, degrees.
+    mca_takeoff_deg: f64,
+    /// ACA (A1) take-off from the ICA axis, degrees.
+    aca_takeoff_deg: f64,
+    /// ICA terminus radius over the M1 origin radius.
+    pub(crate) terminus_ratio: f64,
     m1_tilt: f64,
+    /// Total turn of the M1 from the ICA axis into its horizontal course, degrees.
+    m1_turn_deg: f64,
     m1_curve_deg: f64,
     m1_curve_up: f64,
     m2_beta_deg: [f64; 2],
     m2_len: [f64; 2],
     m2_back_deg: [f64; 2],
-    a1_angle_deg: f64,
     a1_radius: f64,
     a2_len: f64,
     a2_dx: f64,
@@ -56,11 +97,30 @@ pub(crate) struct DistalDraws {
 impl DistalDraws {
     pub(crate) fn draw(d: &mut Draw, params: &GeneratorParams) -> Self {
         let m1 = params.m1_length_mm;
+        // SD 4 mm in [0.67, 1.42] × the mean (GeneratorParams::m1_length_mm); the
+        // literature spread (22.5 ± 8.1 mm, docs/anatomy.md) is wider, but a short M1 leaves
+        // no room for ten MCA targets clear of the terminus until issue 11's item 3 (targets
+        // continuing into the M2) lands.
+        let m1_len = d.normal(m1, 4.0, 0.67 * m1, 1.42 * m1);
+        // The two take-offs are drawn jointly so that the MCA (43.7 ± 9.4°), the ACA
+        // (≈ 100 ± 11°) and their sum, the total bifurcation angle (143.7 ± 10.7°), all
+        // have their literature spread: Var(M + A) = Var(M) + Var(A) + 2ρ·SD(M)·SD(A)
+        // gives ρ = (10.7² − 9.4² − 11²) / (2 · 9.4 · 11) ≈ −0.46. Draws are kept within
+        // ±2.5 SD (MCA 20–67°). The 3D angle between the M1 and the A1 reads ≈ 4° below
+        // the sum, as the A1 also runs anteriorly (≈ 19° off the M1's plane).
+        let (z1, z2) = (d.normal(0.0, 1.0, -2.5, 2.5), d.normal(0.0, 1.0, -2.5, 2.5));
+        let rho = (BIFURCATION_SD_DEG.powi(2) - MCA_SD_DEG.powi(2) - ACA_SD_DEG.powi(2))
+            / (2.0 * MCA_SD_DEG * ACA_SD_DEG);
+        let mca_takeoff_deg = MCA_MEAN_DEG + MCA_SD_DEG * z1;
+        let z_aca = (rho * z1 + (1.0 - rho * rho).sqrt() * z2).clamp(-2.5, 2.5);
+        let aca_takeoff_deg = BIFURCATION_MEAN_DEG - MCA_MEAN_DEG + ACA_SD_DEG * z_aca;
         DistalDraws {
-            m1_len: d.normal(m1, 4.0, 0.67 * m1, 1.42 * m1),
-            m1_turn_deg: d.normal(62.0, 6.0, 48.0, 76.0),
-            m1_bend_radius: d.normal(5.0, 0.7, 3.5, 6.5),
+            m1_len,
+            mca_takeoff_deg,
+            aca_takeoff_deg,
+            terminus_ratio: d.normal(TERMINUS_RATIO_MEAN, 0.08, 1.0, 1.4),
             m1_tilt: d.normal(0.0, 0.15, -0.3, 0.3),
+            m1_turn_deg: d.normal(62.0, 6.0, 48.0, 76.0),
             m1_curve_deg: d.normal(15.0, 8.0, 0.0, 35.0),
             m1_curve_up: d.normal(0.5, 0.3, -0.2, 1.0),
             m2_beta_deg: [
@@ -75,7 +135,6 @@ impl DistalDraws {
                 d.normal(55.0, 12.0, 25.0, 85.0),
                 d.normal(55.0, 12.0, 25.0, 85.0),
             ],
-            a1_angle_deg: d.normal(88.0, 6.0, 74.0, 102.0),
             a1_radius: d.normal(1.05, 0.1, 0.8, 1.3),
             a2_len: d.normal(35.0, 4.0, 25.0, 45.0),
             a2_dx: d.normal(3.0, 1.0, 1.5, 5.0),
@@ -188,16 +247,25 @@ pub(crate) fn build_side(
         segments: ica.segments.clone(),
     });
     let term = ica.points[n - 1];
-    let t_end = (ica.points[n - 1] - ica.points[n - 2]).normalize();
+    // The ICA axis the take-offs are drawn from: its chord over the last APPROACH_CHORD_MM
+    // (what the morphometry reads on 3 and 5 mm chords), not its last segment's tangent.
+    let back = ((APPROACH_CHORD_MM / ica.spacing_mm).round() as usize).clamp(1, n - 1);
+    let t_end = (ica.points[n - 1] - ica.points[n - 1 - back]).normalize();
     let r_term = ica.radii[n - 1];
 
-    // M1: tangent-continuous with the ICA, a tight turn laterally, then a gentle curve.
+    // M1: leaves the terminus at the MCA take-off angle (laterally), straight over its
+    // first TAKEOFF_LEAD_MM, turns on over M1_TURN_MM into its horizontal course (in all
+    // m1_turn_deg from the ICA axis, as before issue 11), then a gentle curve over the rest.
     let r_m1 = sd.mca_radius_mm;
-    let bend_r = d.m1_bend_radius.max(2.5 * r_m1);
-    let turn_rad = d.m1_turn_deg.to_radians();
-    let mut pen = Pen::new(term, t_end);
-    pen.arc(bend_r * turn_rad, turn_rad, LATERAL + ANTERIOR * d.m1_tilt);
-    let rest = (d.m1_len - bend_r * turn_rad).max(4.0);
+    let lateral = LATERAL + ANTERIOR * d.m1_tilt;
+    let m1_dir0 = turn(t_end, lateral, d.mca_takeoff_deg.to_radians());
+    let mut pen = Pen::new(term, m1_dir0);
+    let lead = TAKEOFF_LEAD_MM.min(0.4 * d.m1_len);
+    pen.arc(lead, 0.0, LATERAL);
+    let on = (d.m1_turn_deg - d.mca_takeoff_deg).max(0.0).to_radians();
+    let on_len = M1_TURN_MM.min(0.3 * d.m1_len);
+    pen.arc(on_len, on, lateral);
+    let rest = d.m1_len - lead - on_len;
     let curve_dir = UP * d.m1_curve_up + POSTERIOR * (1.0 - d.m1_curve_up.abs());
     pen.arc(rest, d.m1_curve_deg.to_radians(), curve_dir);
     let (m1, m1_local) = b.add(
@@ -234,9 +302,16 @@ pub(crate) fn build_side(
 
     // A1: leaves the terminus medially and anteriorly, ends at the A1/A2 junction heading
     // anterior-superior; the A2 continues from there.
-    let a1_dir0 = turn(t_end, MEDIAL + ANTERIOR * 0.6, d.a1_angle_deg.to_radians());
+    let a1_dir0 = turn(
+        t_end,
+        MEDIAL + ANTERIOR * 0.35,
+        d.aca_takeoff_deg.to_radians(),
+    );
     let j_dir = DVec3::new(0.12, -0.55, 0.85).normalize();
-    let a1_dense = hermite_dirs(term, a1_dir0, junction, j_dir, 1.0);
+    let a1_lead = TAKEOFF_LEAD_MM.min(0.3 * term.distance(junction));
+    let lead_end = term + a1_dir0 * a1_lead;
+    let mut a1_dense = vec![term];
+    a1_dense.extend(hermite_dirs(lead_end, a1_dir0, junction, j_dir, 1.0));
     let r_a2 = 0.95 * d.a1_radius;
     let r_a1 = d.a1_radius.min(0.85 * r_term);
     let a1_radius: Box<dyn Fn(f64) -> f64> = if hypoplastic_a1 {
@@ -275,7 +350,11 @@ pub(crate) fn build_side(
 
     // Side branches of the supraclinoid ICA.
     let h = ica.spacing_mm;
-    let sc_start = ica.segments[3].start_point;
+    let sc_start = ica
+        .segments
+        .iter()
+        .find(|m| m.segment == IcaSegment::Supraclinoid)
+        .map_or(n / 2, |m| m.start_point);
     let at_from_end = |mm: f64| ((n - 1) as f64 - mm / h).round().max(sc_start as f64) as usize;
     let side_branch = |b: &mut Builder,
                        name: &str,

@@ -247,7 +247,7 @@ fn relax(mut pts: Vec<DVec3>, r_min: &[f64]) -> Vec<DVec3> {
 
 /// The ICA radius profile at arc length `s` of a course of length `len` whose cavernous
 /// segment starts at `s_cav`: `r0` at the origin easing to the cavernous radius within
-/// [`BULB_MM`], then a linear taper to `r_end` (the MCA radius) at the terminus.
+/// [`BULB_MM`], then a linear taper to `r_end` (the ICA terminus radius) at the terminus.
 fn radius_at(s: f64, len: f64, s_cav: f64, r0: f64, r_end: f64, taper: f64) -> f64 {
     let r_cav =
         (r_end + taper * (len - s_cav).min(TAPER_SPAN_MM)).clamp(r0.min(r_end), r0.max(r_end));
@@ -304,7 +304,7 @@ fn natural(sd: &SideDraws, taper: f64) -> Natural {
     let cum = cumulative(&coarse);
     let len = *cum.last().unwrap();
     let s_cav = cum[coarse_marks[1]];
-    let (r0, r_end) = (sd.ica_radius_mm, sd.mca_radius_mm);
+    let (r0, r_end) = (sd.ica_radius_mm, sd.ica_terminus_radius_mm());
     let r_min: Vec<f64> = cum
         .iter()
         .map(|s| NATURAL_MIN_BEND * radius_at(*s, len, s_cav, r0, r_end, taper))
@@ -579,7 +579,7 @@ pub(crate) fn build_ica(
             nat.radii[i] * (1.0 - f) + nat.radii[i + 1] * f
         })
         .collect();
-    radii[n - 1] = sd.mca_radius_mm;
+    radii[n - 1] = sd.ica_terminus_radius_mm();
     radii[0] = sd.ica_radius_mm;
     let mark = |m: usize| {
         at.iter()
