@@ -3,155 +3,42 @@
 //! Why the env needs this: R1's path length, the wrong-branch flag and the dead-end
 //! truncation are all questions about the centerline graph, asked once per step for the
 //! guidewire (and catheter) tip. [`Centerlines`] is built once per case; a [`Course`] is
-//! built once per episode (shortest distances from every centerline node to the target,
-//! and the route from the insertion point to it).
+//! built once per episode (distance fields to the target and to the route, the route from
+//! the insertion point, the branches leaving it).
 //!
-//! The wall and nearest-centerline queries are anatomy's [`CaseLumen`] (grid-indexed, O(1));
-//! the per-step path length is anatomy's [`DistanceField`]. The route, the off-route
-//! distances behind the wrong-branch flag and the dead ends come from a second, independent
-//! Dijkstra here (the tests check that both give the same distances).
-
-use std::cmp::Ordering;
-use std::collections::BinaryHeap;
+//! All graph work is anatomy's: the wall and nearest-centerline queries are its
+//! [`CaseLumen`] (grid-indexed, O(1)), the route is [`PathGraph::shortest_path`], the
+//! per-step path length and the distance off the route are [`DistanceField`]s (O(1)), and
+//! the dead ends are [`PathGraph::free_ends`]. The env's tests check them against a
+//! brute-force reference of their own.
 
 use anatomy::{
-    BranchEnd, BranchId, Case, CaseLumen, DistanceField, Insertion, Lumen, PathGraph, Target,
-    WallSample,
+    BranchEnd, BranchId, Case, CaseLumen, CenterlineLocation, DistanceField, Insertion, Lumen,
+    PathGraph, Target, VesselTree, WallSample,
 };
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
-
-/// A point's nearest place on the centerlines.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub struct CenterlineLocation {
-    /// The branch.
-    pub branch: BranchId,
-    /// Segment index within the branch (between points `segment` and `segment + 1`).
-    pub segment: usize,
-    /// Fraction along that segment, 0–1.
-    pub t: f64,
-    /// Arc length from the branch's first point, mm.
-    pub arc_mm: f64,
-    /// The nearest centerline point, mm.
-    pub point_mm: DVec3,
-    /// Distance from the query point to it, mm.
-    pub distance_mm: f64,
-    /// Interpolated lumen radius there, mm.
-    pub radius_mm: f64,
-}
-
-#[derive(Clone, Debug)]
-struct BranchGeom {
-    points_mm: Vec<DVec3>,
-    radii_mm: Vec<f64>,
-    arcs_mm: Vec<f64>,
-}
 
 /// A case's lumen and centerline graph, indexed for wall, nearest-point and path queries.
 #[derive(Clone, Debug)]
 pub struct Centerlines {
     lumen: CaseLumen,
     graph: PathGraph,
-    branches: Vec<BranchGeom>,
-    node_offset: Vec<usize>,
-    adjacency: Vec<Vec<(usize, f64)>>,
+    tree: VesselTree,
     free_ends: Vec<(BranchId, BranchEnd)>,
-    /// Joints as (child branch, child end's point index, host branch, host point index).
-    joints: Vec<(BranchId, usize, BranchId, usize)>,
-}
-
-#[derive(Clone, Copy, PartialEq)]
-struct Queued(f64, usize);
-impl Eq for Queued {}
-impl Ord for Queued {
-    fn cmp(&self, o: &Self) -> Ordering {
-        o.0.total_cmp(&self.0).then(o.1.cmp(&self.1))
-    }
-}
-impl PartialOrd for Queued {
-    fn partial_cmp(&self, o: &Self) -> Option<Ordering> {
-        Some(self.cmp(o))
-    }
-}
-
-fn to_anatomy(l: &CenterlineLocation) -> anatomy::CenterlineLocation {
-    anatomy::CenterlineLocation {
-        branch: l.branch,
-        arc_mm: l.arc_mm,
-        point_mm: l.point_mm,
-        distance_mm: l.distance_mm,
-    }
-}
-
-fn closest_on_segment(p: DVec3, a: DVec3, b: DVec3) -> (f64, DVec3) {
-    let ab = b - a;
-    let t = ((p - a).dot(ab) / ab.length_squared()).clamp(0.0, 1.0);
-    (t, a + t * ab)
 }
 
 impl Centerlines {
     /// Index a (validated) case.
     pub fn new(case: &Case) -> crate::Result<Self> {
-        let tree = &case.tree;
         let lumen = CaseLumen::new(case)?;
-        let graph = PathGraph::new(tree)?;
-        let mut branches = Vec::with_capacity(tree.branches.len());
-        let mut node_offset = Vec::with_capacity(tree.branches.len());
-        let mut n = 0;
-        for b in &tree.branches {
-            node_offset.push(n);
-            n += b.points_mm.len();
-            branches.push(BranchGeom {
-                points_mm: b.points_mm.clone(),
-                radii_mm: b.radii_mm.clone(),
-                arcs_mm: b.arc_lengths_mm(),
-            });
-        }
-        let mut adjacency = vec![Vec::new(); n];
-        let mut link = |a: usize, b: usize, w: f64| {
-            adjacency[a].push((b, w));
-            adjacency[b].push((a, w));
-        };
-        for (bi, g) in branches.iter().enumerate() {
-            for i in 1..g.points_mm.len() {
-                let w = g.arcs_mm[i] - g.arcs_mm[i - 1];
-                link(node_offset[bi] + i - 1, node_offset[bi] + i, w);
-            }
-        }
-        let end_index = |bi: usize, e: BranchEnd| match e {
-            BranchEnd::Start => 0,
-            BranchEnd::End => branches[bi].points_mm.len() - 1,
-        };
-        let mut joints = Vec::with_capacity(tree.joints.len());
-        for j in &tree.joints {
-            let ci = end_index(j.branch, j.end);
-            joints.push((j.branch, ci, j.host, j.host_point));
-            let a = node_offset[j.branch] + ci;
-            let b = node_offset[j.host] + j.host_point;
-            let w =
-                branches[j.branch].points_mm[ci].distance(branches[j.host].points_mm[j.host_point]);
-            link(a, b, w);
-        }
-        let mut free_ends = Vec::new();
-        for bi in 0..branches.len() {
-            for e in [BranchEnd::Start, BranchEnd::End] {
-                let idx = end_index(bi, e);
-                let joined = tree.joints.iter().any(|j| {
-                    (j.branch == bi && j.end == e) || (j.host == bi && j.host_point == idx)
-                });
-                if !joined {
-                    free_ends.push((bi, e));
-                }
-            }
-        }
+        let graph = PathGraph::new(&case.tree)?;
+        let free_ends = graph.free_ends();
         Ok(Centerlines {
             lumen,
             graph,
-            branches,
-            node_offset,
-            adjacency,
+            tree: case.tree.clone(),
             free_ends,
-            joints,
         })
     }
 
@@ -160,117 +47,35 @@ impl Centerlines {
         &self.lumen
     }
 
-    fn node_count(&self) -> usize {
-        self.adjacency.len()
+    /// The centerline graph (shortest paths, distance fields).
+    pub fn graph(&self) -> &PathGraph {
+        &self.graph
     }
 
     fn length_mm(&self, b: BranchId) -> f64 {
-        *self.branches[b].arcs_mm.last().unwrap_or(&0.0)
+        self.graph.branch_length_mm(b).unwrap_or(0.0)
     }
 
-    fn location_on(&self, b: BranchId, seg: usize, t: f64, p: DVec3) -> CenterlineLocation {
-        let g = &self.branches[b];
-        let point = g.points_mm[seg].lerp(g.points_mm[seg + 1], t);
-        let arc = g.arcs_mm[seg] + t * (g.arcs_mm[seg + 1] - g.arcs_mm[seg]);
-        let r = g.radii_mm[seg] + t * (g.radii_mm[seg + 1] - g.radii_mm[seg]);
-        CenterlineLocation {
-            branch: b,
-            segment: seg,
-            t,
-            arc_mm: arc,
-            point_mm: point,
-            distance_mm: p.distance(point),
-            radius_mm: r,
-        }
+    /// The location at arc length `arc_mm` along branch `b` (clamped to the branch). A
+    /// missing branch or a non-finite arc gives the start of branch 0.
+    fn at_arc(&self, b: BranchId, arc_mm: f64) -> CenterlineLocation {
+        self.graph
+            .location(b, arc_mm)
+            .or_else(|| self.graph.location(0, 0.0))
+            .expect("a validated case has a branch 0")
     }
 
-    /// The location at arc length `arc_mm` along branch `b` (clamped to the branch).
-    pub fn at_arc(&self, b: BranchId, arc_mm: f64) -> CenterlineLocation {
-        let g = &self.branches[b];
-        let s = arc_mm.clamp(0.0, self.length_mm(b));
-        let seg = (g.arcs_mm.partition_point(|&a| a < s).max(1) - 1).min(g.arcs_mm.len() - 2);
-        let len = g.arcs_mm[seg + 1] - g.arcs_mm[seg];
-        let t = ((s - g.arcs_mm[seg]) / len).clamp(0.0, 1.0);
-        let p = g.points_mm[seg].lerp(g.points_mm[seg + 1], t);
-        self.location_on(b, seg, t, p)
-    }
-
-    /// The nearest centerline location to `p_mm` (over all branches; grid-indexed).
+    /// The nearest centerline location to `p_mm` (over all branches; grid-indexed). A
+    /// non-finite `p_mm` gives the start of branch 0 with a NaN distance.
     pub fn nearest(&self, p_mm: DVec3) -> CenterlineLocation {
         let l = self.lumen.nearest_centerline(p_mm);
-        if !l.arc_mm.is_finite() {
-            return self.nearest_brute_force(p_mm);
+        if l.arc_mm.is_finite() {
+            return l;
         }
-        let mut loc = self.at_arc(l.branch, l.arc_mm);
-        loc.distance_mm = p_mm.distance(loc.point_mm);
-        loc
-    }
-
-    /// As [`Centerlines::nearest`], scanning every segment (the reference for tests).
-    pub fn nearest_brute_force(&self, p_mm: DVec3) -> CenterlineLocation {
-        let mut best = (f64::INFINITY, 0, 0, 0.0);
-        for (bi, g) in self.branches.iter().enumerate() {
-            for i in 0..g.points_mm.len() - 1 {
-                let (t, q) = closest_on_segment(p_mm, g.points_mm[i], g.points_mm[i + 1]);
-                let d2 = p_mm.distance_squared(q);
-                if d2 < best.0 {
-                    best = (d2, bi, i, t);
-                }
-            }
+        CenterlineLocation {
+            distance_mm: f64::NAN,
+            ..self.at_arc(0, 0.0)
         }
-        self.location_on(best.1, best.2, best.3, p_mm)
-    }
-
-    /// Shortest centerline distances from `sources` (node, initial distance) to every node.
-    fn dijkstra(&self, sources: &[(usize, f64)]) -> (Vec<f64>, Vec<usize>) {
-        let n = self.node_count();
-        let mut dist = vec![f64::INFINITY; n];
-        let mut pred = vec![usize::MAX; n];
-        let mut heap = BinaryHeap::new();
-        for &(s, d) in sources {
-            if d < dist[s] {
-                dist[s] = d;
-                heap.push(Queued(d, s));
-            }
-        }
-        while let Some(Queued(d, u)) = heap.pop() {
-            if d > dist[u] {
-                continue;
-            }
-            for &(v, w) in &self.adjacency[u] {
-                let nd = d + w;
-                if nd < dist[v] {
-                    dist[v] = nd;
-                    pred[v] = u;
-                    heap.push(Queued(nd, v));
-                }
-            }
-        }
-        (dist, pred)
-    }
-
-    fn segment_nodes(&self, loc: &CenterlineLocation) -> (usize, usize, f64) {
-        let a = self.node_offset[loc.branch] + loc.segment;
-        let g = &self.branches[loc.branch];
-        (
-            a,
-            a + 1,
-            g.arcs_mm[loc.segment + 1] - g.arcs_mm[loc.segment],
-        )
-    }
-
-    fn branch_of_node(&self, node: usize) -> BranchId {
-        self.node_offset.partition_point(|&o| o <= node) - 1
-    }
-
-    fn node_point(&self, node: usize) -> DVec3 {
-        let b = self.branch_of_node(node);
-        self.branches[b].points_mm[node - self.node_offset[b]]
-    }
-
-    fn interpolate(&self, field: &[f64], loc: &CenterlineLocation) -> f64 {
-        let (a, c, len) = self.segment_nodes(loc);
-        (field[a] + loc.t * len).min(field[c] + (1.0 - loc.t) * len)
     }
 }
 
@@ -299,64 +104,40 @@ pub struct SideBranch {
 pub struct Course {
     target: CenterlineLocation,
     field: DistanceField,
-    to_target_mm: Vec<f64>,
-    from_route_mm: Vec<f64>,
+    from_route: DistanceField,
     on_route: Vec<bool>,
     route_mm: Vec<DVec3>,
     route_branches: Vec<BranchId>,
-    dead_ends: Vec<(BranchId, BranchEnd)>,
+    /// Free ends other than the one behind the guide catheter, with their branch's length, mm.
+    dead_ends: Vec<(BranchId, BranchEnd, f64)>,
     side_branches: Vec<SideBranch>,
 }
 
 impl Course {
     /// Build the course from `insertion` to `target` in `cl`.
     pub fn new(cl: &Centerlines, insertion: &Insertion, target: &Target) -> Self {
+        let graph = &cl.graph;
         let tl = cl.at_arc(target.branch, target.arc_mm);
-        let field = DistanceField::to_target(&cl.graph, &to_anatomy(&tl))
-            .expect("a location from at_arc is on the tree");
-        let (a, c, len) = cl.segment_nodes(&tl);
-        let (to_target, pred) = cl.dijkstra(&[(a, tl.t * len), (c, (1.0 - tl.t) * len)]);
+        let field =
+            DistanceField::to_target(graph, &tl).expect("a location from at_arc is on the tree");
 
-        // The route: from the insertion location, down the predecessor chain to the target.
+        // The route: the shortest centerline path from the insertion location to the target.
         let il = cl.at_arc(insertion.branch, insertion.arc_mm);
-        let (ia, ic, ilen) = cl.segment_nodes(&il);
-        let first = if to_target[ia] + il.t * ilen <= to_target[ic] + (1.0 - il.t) * ilen {
-            ia
-        } else {
-            ic
+        let (route_mm, route_branches) = match graph.shortest_path(&il, &tl) {
+            Some(p) => (p.points_mm, p.branches),
+            // Not connected (a validated case is): the route is the two ends.
+            None => (vec![il.point_mm, tl.point_mm], vec![il.branch, tl.branch]),
         };
-        let mut route_mm = vec![il.point_mm];
-        let mut route_branches = vec![il.branch];
-        let mut node = first;
-        let mut guard = 0;
-        while node != usize::MAX && guard <= cl.node_count() {
-            route_mm.push(cl.node_point(node));
-            let b = cl.branch_of_node(node);
-            if route_branches.last() != Some(&b) {
-                route_branches.push(b);
-            }
-            node = pred[node];
-            guard += 1;
-        }
-        route_mm.push(tl.point_mm);
-        if route_branches.last() != Some(&tl.branch) {
-            route_branches.push(tl.branch);
-        }
-        route_mm.dedup_by(|x, y| x.distance(*y) < 1e-9);
 
-        let mut on_route = vec![false; cl.branches.len()];
+        let mut on_route = vec![false; cl.tree.branches.len()];
         for &b in &route_branches {
             on_route[b] = true;
         }
-        let sources: Vec<(usize, f64)> = (0..cl.node_count())
-            .filter(|&n| on_route[cl.branch_of_node(n)])
-            .map(|n| (n, 0.0))
-            .collect();
-        let (from_route, _) = cl.dijkstra(&sources);
+        let from_route = DistanceField::to_branches(graph, &route_branches)
+            .expect("the route's branches are on the tree");
 
         // The end of the insertion branch behind the guide catheter is not a dead end.
-        let g = &cl.branches[il.branch];
-        let tangent = g.points_mm[il.segment + 1] - g.points_mm[il.segment];
+        let tangent = graph.direction(&il).unwrap_or(insertion.direction);
         let behind = if tangent.dot(insertion.direction) >= 0.0 {
             BranchEnd::Start
         } else {
@@ -367,6 +148,7 @@ impl Course {
             .iter()
             .copied()
             .filter(|&(b, e)| !(b == il.branch && e == behind))
+            .map(|(b, e)| (b, e, cl.length_mm(b)))
             .collect();
 
         // Branches leaving the route at a joint (host on the route, child off it), ordered
@@ -377,18 +159,20 @@ impl Course {
                 Some(*acc)
             }))
             .collect();
-        let mut side_branches: Vec<SideBranch> = cl
+        let tree = &cl.tree;
+        let mut side_branches: Vec<SideBranch> = tree
             .joints
             .iter()
-            .filter(|&&(child, _, host, _)| on_route[host] && !on_route[child])
-            .filter_map(|&(child, ci, host, hp)| {
-                let g = &cl.branches[child];
-                let ostium = cl.branches[host].points_mm[hp];
-                let start = g.points_mm[ci];
-                let away = if ci == 0 {
-                    cl.at_arc(child, 2.0).point_mm
-                } else {
-                    cl.at_arc(child, cl.length_mm(child) - 2.0).point_mm
+            .filter(|j| on_route[j.host] && !on_route[j.branch])
+            .filter_map(|j| {
+                let (child, g) = (j.branch, &tree.branches[j.branch]);
+                let ostium = tree.branches[j.host].points_mm[j.host_point];
+                let (start, away) = match j.end {
+                    BranchEnd::Start => (g.points_mm[0], cl.at_arc(child, 2.0).point_mm),
+                    BranchEnd::End => (
+                        *g.points_mm.last()?,
+                        cl.at_arc(child, cl.length_mm(child) - 2.0).point_mm,
+                    ),
                 };
                 let direction = (away - start).try_normalize()?;
                 let k = (0..route_mm.len())
@@ -411,8 +195,7 @@ impl Course {
         Course {
             target: tl,
             field,
-            to_target_mm: to_target,
-            from_route_mm: from_route,
+            from_route,
             on_route,
             route_mm,
             route_branches,
@@ -430,39 +213,30 @@ impl Course {
     /// Shortest distance along the centerlines from `loc` to the target, mm (anatomy's
     /// distance field: O(1)).
     pub fn path_length_mm(&self, loc: &CenterlineLocation) -> f64 {
-        self.field.distance_mm(&to_anatomy(loc))
+        self.field.distance_mm(loc)
     }
 
-    /// The same distance from this module's own Dijkstra (the cross-check for
-    /// [`Course::path_length_mm`]).
-    pub fn path_length_reference_mm(&self, cl: &Centerlines, loc: &CenterlineLocation) -> f64 {
-        let via_nodes = cl.interpolate(&self.to_target_mm, loc);
-        if loc.branch == self.target.branch && loc.segment == self.target.segment {
-            via_nodes.min((loc.arc_mm - self.target.arc_mm).abs())
-        } else {
-            via_nodes
-        }
+    /// Shortest distance along the centerlines from `loc` to the nearest branch of the
+    /// route, mm (0 on the route; O(1)).
+    pub fn distance_off_route_mm(&self, loc: &CenterlineLocation) -> f64 {
+        self.from_route.distance_mm(loc)
     }
 
     /// True when `loc` is on a branch off the route, at least `margin_mm` (along the
     /// centerlines) from the route.
-    pub fn in_wrong_branch(
-        &self,
-        cl: &Centerlines,
-        loc: &CenterlineLocation,
-        margin_mm: f64,
-    ) -> bool {
-        !self.on_route[loc.branch] && cl.interpolate(&self.from_route_mm, loc) >= margin_mm
+    pub fn in_wrong_branch(&self, loc: &CenterlineLocation, margin_mm: f64) -> bool {
+        !self.on_route.get(loc.branch).copied().unwrap_or(false)
+            && self.distance_off_route_mm(loc) >= margin_mm
     }
 
     /// True when `loc` is within `margin_mm` (arc length) of a vessel end with no
     /// continuation (excluding the end behind the guide catheter).
-    pub fn at_dead_end(&self, cl: &Centerlines, loc: &CenterlineLocation, margin_mm: f64) -> bool {
-        self.dead_ends.iter().any(|&(b, e)| {
+    pub fn at_dead_end(&self, loc: &CenterlineLocation, margin_mm: f64) -> bool {
+        self.dead_ends.iter().any(|&(b, e, length_mm)| {
             b == loc.branch
                 && match e {
                     BranchEnd::Start => loc.arc_mm <= margin_mm,
-                    BranchEnd::End => cl.length_mm(b) - loc.arc_mm <= margin_mm,
+                    BranchEnd::End => length_mm - loc.arc_mm <= margin_mm,
                 }
         })
     }
@@ -607,17 +381,19 @@ pub(crate) mod tests {
         assert!((at(DVec3::new(-12.0, 0.0, 100.0)) - 37.0).abs() < 1e-9);
         // Same segment as the target (segment 12 of the M1, 24–26 mm).
         assert!((at(DVec3::new(25.5, 0.0, 100.0)) - 0.5).abs() < 1e-9);
-        // The independent Dijkstra agrees.
-        for p in [
-            DVec3::new(0.0, 0.3, 41.0),
-            DVec3::new(-7.0, 0.0, 100.2),
-            DVec3::new(0.0, -6.0, 60.0),
-        ] {
-            let l = cl.nearest(p);
-            assert!(
-                (course.path_length_mm(&l) - course.path_length_reference_mm(&cl, &l)).abs() < 1e-9
-            );
-        }
+        // Off the route: along the ophthalmic from its ostium, along the A1 from the terminus.
+        assert!(
+            (course.distance_off_route_mm(&cl.nearest(DVec3::new(0.0, -6.0, 60.0))) - 6.0).abs()
+                < 1e-9
+        );
+        assert!(
+            (course.distance_off_route_mm(&cl.nearest(DVec3::new(-7.0, 0.0, 100.2))) - 7.0).abs()
+                < 1e-9
+        );
+        assert_eq!(
+            course.distance_off_route_mm(&cl.nearest(DVec3::new(0.0, 0.3, 41.0))),
+            0.0
+        );
 
         assert_eq!(course.route_branches(), &[0, 1]);
         // Off the route: the ophthalmic at 40 mm along the route (z = 60) toward −y, and the
@@ -637,14 +413,14 @@ pub(crate) mod tests {
         let len: f64 = r.windows(2).map(|w| w[0].distance(w[1])).sum();
         assert!((len - 105.0).abs() < 1e-9);
 
-        let wrong = |p: DVec3| course.in_wrong_branch(&cl, &cl.nearest(p), 3.0);
+        let wrong = |p: DVec3| course.in_wrong_branch(&cl.nearest(p), 3.0);
         assert!(!wrong(DVec3::new(0.0, 0.0, 99.0)));
         assert!(!wrong(DVec3::new(-2.0, 0.0, 100.0))); // in the A1 but within the margin
         assert!(wrong(DVec3::new(-4.0, 0.0, 100.0)));
         assert!(wrong(DVec3::new(0.0, -5.0, 60.0))); // ophthalmic
         assert!(!wrong(DVec3::new(30.0, 0.0, 100.0))); // M1 beyond the target is on-route
 
-        let dead = |p: DVec3| course.at_dead_end(&cl, &cl.nearest(p), 1.0);
+        let dead = |p: DVec3| course.at_dead_end(&cl.nearest(p), 1.0);
         assert!(dead(DVec3::new(-29.5, 0.0, 100.0)));
         assert!(dead(DVec3::new(-35.0, 0.0, 100.0)));
         assert!(!dead(DVec3::new(-28.0, 0.0, 100.0)));

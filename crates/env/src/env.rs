@@ -336,12 +336,10 @@ impl<S: Simulator> Env<S> {
         let path_length_mm = ep.course.path_length_mm(&wire_loc);
         let wrong_branch = ep
             .course
-            .in_wrong_branch(cl, &wire_loc, params.wrong_branch_margin_mm);
+            .in_wrong_branch(&wire_loc, params.wrong_branch_margin_mm);
         let at_dead_end = [
-            ep.course
-                .at_dead_end(cl, &cath_loc, params.dead_end_margin_mm),
-            ep.course
-                .at_dead_end(cl, &wire_loc, params.dead_end_margin_mm),
+            ep.course.at_dead_end(&cath_loc, params.dead_end_margin_mm),
+            ep.course.at_dead_end(&wire_loc, params.dead_end_margin_mm),
         ];
 
         // 3. Observation.

@@ -222,7 +222,7 @@ impl Controller for Expert {
         let cl = input.centerlines;
         let loc = cl.nearest(tip);
         let path_mm = input.course.path_length_mm(&loc);
-        let wrong_by = |m: f64| input.course.in_wrong_branch(cl, &loc, m);
+        let wrong_by = |m: f64| input.course.in_wrong_branch(&loc, m);
         // Progress is judged only over steps that pushed the wire.
         if self.last_push > 0.1 {
             self.history_mm.push(path_mm);
@@ -267,7 +267,7 @@ impl Controller for Expert {
             } => {
                 let cath_tip = snap.catheter.tip_mm();
                 let (s_cath, _) = project_on_route(route, cath_tip);
-                let cath_off = input.course.in_wrong_branch(cl, &cl.nearest(cath_tip), 0.0);
+                let cath_off = input.course.in_wrong_branch(&cl.nearest(cath_tip), 0.0);
                 if (cath_off || s_cath > stuck_s - p.backoff_mm) && cath_in > min_cath_mm {
                     a[CATHETER_TRANSLATION] = -1.0;
                     // The wire comes back with the catheter, its tip just inside.

@@ -89,9 +89,10 @@ pub use action::{
     device_command, parse_action, Action, ACTION_LEN, CATHETER_ROTATION, CATHETER_TRANSLATION,
     GUIDEWIRE_ROTATION, GUIDEWIRE_TRANSLATION,
 };
+pub use anatomy::CenterlineLocation;
 pub use cases::{case_keys, is_case_path, load_case, CaseData, CaseEntry, CaseSet};
 pub use controller::{Controller, ControllerInput, PushOnly, RandomController};
-pub use course::{CenterlineLocation, Centerlines, Course, SideBranch};
+pub use course::{Centerlines, Course, SideBranch};
 pub use demo::{
     force_threshold_from_demonstrations, read_demonstrations, tip_force_stats, DemoEpisode,
     DemoEpisodeMeta, DemoManifest, DemoStep, DemoWriter, Demonstrations, TipForceStats,
