@@ -30,6 +30,15 @@ pub enum AgentError {
     /// The environment failed in `reset` or `step`.
     #[error("environment: {0}")]
     Env(#[source] crate::task::EnvError),
+    /// A run's cases or settings changed since it was made (its `provenance.toml`); the
+    /// front end's override flag runs it anyway.
+    #[error("{run} ran on other cases or settings than it would now:\n  - {}", changes.join("\n  - "))]
+    ProvenanceChanged {
+        /// The run folder (or checkpoint in it).
+        run: PathBuf,
+        /// Each change, naming the case or settings and the old and new hash.
+        changes: Vec<String>,
+    },
     /// A worker thread (rollout or evaluation) panicked: a bug, not bad input.
     #[error("the {thread} thread panicked: {message}")]
     WorkerPanicked {

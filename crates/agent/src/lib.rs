@@ -10,6 +10,8 @@
 //!   [`PolicyController`] runs it as an `env::Controller`.
 //! - [`EnvSpec`]: the task of a run (`env.toml`) and the environments built from it
 //!   ([`nav_factory`], [`toy_factory`]; evaluation on `env::evaluation`'s schedule).
+//! - [`Provenance`]: what a run ran on (`provenance.toml`: case geometry and settings hashes,
+//!   commit) and [`check_run`], which `eval --checkpoint` and `train --resume` apply.
 //! - [`irl`]: maximum-entropy IRL reward networks from demonstrations (R2, R3, R5, R6).
 //!
 //! Invariant: a run's numbers depend only on its configuration (seed included), its task and
@@ -29,6 +31,7 @@ mod lstm_cpu;
 mod nav;
 mod nets;
 mod policy;
+mod provenance;
 mod replay;
 mod resume;
 mod rollout;
@@ -45,6 +48,10 @@ pub use error::AgentError;
 pub use evaluation::evaluate;
 pub use nav::NavEnv;
 pub use policy::{LstmState, PolicySnapshot};
+pub use provenance::{
+    case_sources, check_run, settings_sha256, CaseRecord, Change, Provenance, RunCheck,
+    PROVENANCE_FILE,
+};
 pub use replay::{Episode, Replay};
 pub use run_task::{
     nav_factory, run_file, toy_factory, EnvKind, EnvSpec, NavRunEnv, ScheduledNav, ENV_FILE,

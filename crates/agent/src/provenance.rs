@@ -18,7 +18,7 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use crate::error::AgentError;
-use crate::run_task::{run_file, EnvSpec};
+use crate::run_task::{run_file, EnvSpec, ENV_FILE};
 
 /// The file in a run folder that holds its [`Provenance`].
 pub const PROVENANCE_FILE: &str = "provenance.toml";
@@ -50,19 +50,20 @@ pub struct CaseRecord {
 
 /// One way a run's recorded provenance differs from what it would run on now.
 #[derive(Clone, Debug, PartialEq, Eq)]
-pub enum Mismatch {
-    /// The run folder has no provenance file (made before runs recorded one).
-    Unrecorded,
-    /// The task settings read differently now.
+pub enum Change {
+    /// The task settings differ from the recorded ones.
     Settings {
         /// Recorded hash.
         recorded: String,
         /// Hash now.
         now: String,
+        /// `env.toml` itself was edited since the run (otherwise: this build reads the same
+        /// file differently, e.g. a settings field added with a default, or renamed).
+        edited: bool,
     },
     /// A case's geometry changed.
     Case {
-        /// The case's source (built-in name or file).
+        /// The case's source (built-in name or file), as the task names it.
         source: String,
         /// Recorded hash.
         recorded: String,
@@ -71,29 +72,31 @@ pub enum Mismatch {
     },
 }
 
-impl std::fmt::Display for Mismatch {
+impl std::fmt::Display for Change {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let short = |h: &str| h.chars().take(12).collect::<String>();
         match self {
-            Mismatch::Unrecorded => write!(
-                f,
-                "the run records no {PROVENANCE_FILE} (made before runs recorded their cases and settings), so its cases and settings cannot be checked"
-            ),
-            Mismatch::Settings { recorded, now } => write!(
-                f,
-                "the task settings (env.toml) read differently now: hash {} recorded, {} now (env.toml edited, or a default of this build changed)",
-                short(recorded),
-                short(now)
-            ),
-            Mismatch::Case {
+            Change::Settings {
+                recorded,
+                now,
+                edited,
+            } => {
+                let why = if *edited {
+                    "env.toml was edited since the run"
+                } else {
+                    "this build reads env.toml differently: a settings field was added, renamed or given a new default"
+                };
+                write!(
+                    f,
+                    "task settings changed ({why}): settings_sha256 {recorded} recorded, {now} now"
+                )
+            }
+            Change::Case {
                 source,
                 recorded,
                 now,
             } => write!(
                 f,
-                "case '{source}' has changed geometry since the run: hash {} recorded, {} now",
-                short(recorded),
-                short(now)
+                "case '{source}' changed geometry since the run (regenerated or edited): geometry_sha256 {recorded} recorded, {now} now"
             ),
         }
     }
@@ -101,24 +104,54 @@ impl std::fmt::Display for Mismatch {
 
 /// The result of [`check_run`].
 #[derive(Clone, Debug, PartialEq, Eq)]
-pub struct RunCheck {
-    /// What differs (empty: the run's cases and settings are unchanged).
-    pub mismatches: Vec<Mismatch>,
-    /// The commit the run was made with, when recorded.
-    pub recorded_commit: Option<String>,
+pub enum RunCheck {
+    /// The run folder has no `provenance.toml` (made before runs recorded one): nothing can
+    /// be checked.
+    Unrecorded,
+    /// The run's provenance was compared with now.
+    Checked {
+        /// The commit the run was made with.
+        recorded_commit: String,
+        /// What differs (empty: the run's cases and settings are unchanged).
+        changes: Vec<Change>,
+    },
+}
+
+impl RunCheck {
+    /// The policy every front end applies: changes are an error
+    /// ([`AgentError::ProvenanceChanged`]) unless `allow_changes`; otherwise the result is
+    /// the warnings to show (a run without provenance, or the allowed changes).
+    pub fn enforce(&self, run: &Path, allow_changes: bool) -> Result<Vec<String>, AgentError> {
+        match self {
+            RunCheck::Unrecorded => Ok(vec![format!(
+                "{} has no {PROVENANCE_FILE} (made before runs recorded their cases and settings): its cases and settings cannot be checked against what it ran on",
+                run.display()
+            )]),
+            RunCheck::Checked { changes, .. } if changes.is_empty() => Ok(Vec::new()),
+            RunCheck::Checked { changes, .. } if allow_changes => Ok(changes
+                .iter()
+                .map(|c| format!("{}: {c} (allowed)", run.display()))
+                .collect()),
+            RunCheck::Checked { changes, .. } => Err(AgentError::ProvenanceChanged {
+                run: run.to_path_buf(),
+                changes: changes.iter().map(|c| c.to_string()).collect(),
+            }),
+        }
+    }
 }
 
 /// SHA-256 (hex) of `spec` as [`EnvSpec::save`] writes it.
 pub fn settings_sha256(spec: &EnvSpec) -> Result<String, AgentError> {
     let text = toml::to_string(spec).map_err(|e| AgentError::Config {
-        path: crate::run_task::ENV_FILE.into(),
+        path: ENV_FILE.into(),
         problem: e.to_string(),
     })?;
     Ok(env::sha256_hex(text.as_bytes()))
 }
 
-/// Every case source of a navigation task (training, then evaluation), once each.
-fn case_sources(spec: &EnvSpec) -> Vec<String> {
+/// Every case source of a navigation task (training, then evaluation), once each; none for
+/// a toy task.
+pub fn case_sources(spec: &EnvSpec) -> Vec<String> {
     let mut out: Vec<String> = Vec::new();
     for p in [&spec.nav, &spec.nav_eval].into_iter().flatten() {
         for c in &p.cases {
@@ -182,10 +215,11 @@ impl Provenance {
 }
 
 /// Compare the run at `path` (a run folder or a checkpoint in one) with what it would run on
-/// now: its task `spec` as this build reads it (settings), and the cases of `cases_now` that
-/// the run also recorded (geometry; a case the run did not have is not checked: evaluating a
-/// run elsewhere is a choice, not a change). With `check_settings` false (a front end that
-/// replaces the run's task, `eval --checkpoint --task`), the settings are not compared.
+/// now: its task `spec` as this build reads it from the run's `env.toml` (settings), and the
+/// cases of `cases_now` that the run also recorded (geometry; a case the run did not have is
+/// not checked: evaluating a run elsewhere is a choice, not a change). With
+/// `check_settings` false (a front end that replaces the run's task, `eval --checkpoint
+/// --task`), the settings are not compared.
 pub fn check_run(
     path: &Path,
     spec: &EnvSpec,
@@ -193,18 +227,24 @@ pub fn check_run(
     check_settings: bool,
 ) -> Result<RunCheck, AgentError> {
     let Some(recorded) = Provenance::load_near(path)? else {
-        return Ok(RunCheck {
-            mismatches: vec![Mismatch::Unrecorded],
-            recorded_commit: None,
-        });
+        return Ok(RunCheck::Unrecorded);
     };
-    let mut mismatches = Vec::new();
+    let mut changes = Vec::new();
     if check_settings {
         let now = settings_sha256(spec)?;
         if now != recorded.settings_sha256 {
-            mismatches.push(Mismatch::Settings {
+            // Edited, or read differently? The file's own bytes tell.
+            let edited = match run_file(path, ENV_FILE) {
+                Some(p) => {
+                    let bytes = std::fs::read(&p).map_err(|e| AgentError::io(&p, e))?;
+                    env::sha256_hex(&bytes) != recorded.settings_sha256
+                }
+                None => true,
+            };
+            changes.push(Change::Settings {
                 recorded: recorded.settings_sha256.clone(),
                 now,
+                edited,
             });
         }
     }
@@ -212,7 +252,7 @@ pub fn check_run(
         if let Some(rec) = recorded.cases.get(source) {
             let now = case_record(source)?.geometry_sha256;
             if now != rec.geometry_sha256 {
-                mismatches.push(Mismatch::Case {
+                changes.push(Change::Case {
                     source: source.clone(),
                     recorded: rec.geometry_sha256.clone(),
                     now,
@@ -220,9 +260,9 @@ pub fn check_run(
             }
         }
     }
-    Ok(RunCheck {
-        mismatches,
-        recorded_commit: Some(recorded.commit),
+    Ok(RunCheck::Checked {
+        recorded_commit: recorded.commit,
+        changes,
     })
 }
 
@@ -251,8 +291,10 @@ mod tests {
     fn unchanged_runs_pass_and_changes_are_named() {
         let dir = tmp("check");
         let spec = nav_spec(&["vasc01", "vasc02"], 0.1);
+        spec.save(&dir).unwrap();
         let p = Provenance::of(&spec, "v1-test").unwrap();
         assert_eq!(p.cases.len(), 2);
+        assert_eq!(p.cases["vasc02"].name, "vasc02");
         assert_ne!(
             p.cases["vasc01"].geometry_sha256,
             p.cases["vasc02"].geometry_sha256
@@ -260,37 +302,81 @@ mod tests {
         p.save(&dir).unwrap();
         let back = Provenance::load_near(&dir.join("best")).unwrap().unwrap();
         assert_eq!(back, p);
+        // The recorded settings hash is the hash of env.toml as written.
+        let bytes = std::fs::read(dir.join(ENV_FILE)).unwrap();
+        assert_eq!(env::sha256_hex(&bytes), p.settings_sha256);
 
-        let same = check_run(&dir, &spec, &spec.nav_eval.as_ref().unwrap().cases, true).unwrap();
-        assert!(same.mismatches.is_empty(), "{:?}", same.mismatches);
-        assert_eq!(same.recorded_commit.as_deref(), Some("v1-test"));
+        let all = case_sources(&spec);
+        let same = check_run(&dir, &spec, &all, true).unwrap();
+        assert_eq!(
+            same,
+            RunCheck::Checked {
+                recorded_commit: "v1-test".into(),
+                changes: vec![]
+            }
+        );
+        assert!(same.enforce(&dir, false).unwrap().is_empty());
 
-        // Other physics: a settings mismatch, unless the front end replaced the task.
+        // Other physics read from the same file: this build reads it differently.
         let other = nav_spec(&["vasc01", "vasc02"], 0.2);
-        let c = check_run(&dir, &other, &["vasc01".into()], true).unwrap();
-        assert!(matches!(c.mismatches[..], [Mismatch::Settings { .. }]));
-        assert!(check_run(&dir, &other, &["vasc01".into()], false)
-            .unwrap()
-            .mismatches
-            .is_empty());
+        let c = check_run(&dir, &other, &all, true).unwrap();
+        let RunCheck::Checked { changes, .. } = &c else {
+            panic!("{c:?}")
+        };
+        assert!(matches!(
+            changes[..],
+            [Change::Settings { edited: false, .. }]
+        ));
+        // ... unless the front end replaced the task.
+        assert_eq!(
+            check_run(&dir, &other, &all, false).unwrap(),
+            same,
+            "settings not compared"
+        );
+        // env.toml edited in place.
+        other.save(&dir).unwrap();
+        let c = check_run(&dir, &other, &all, true).unwrap();
+        let RunCheck::Checked { changes, .. } = &c else {
+            panic!("{c:?}")
+        };
+        assert!(matches!(
+            changes[..],
+            [Change::Settings { edited: true, .. }]
+        ));
+        assert!(changes[0].to_string().contains("edited"));
+        spec.save(&dir).unwrap();
 
-        // A case whose geometry changed under the same source.
+        // A case whose geometry changed under the same source: refused, naming the case
+        // and both hashes; allowed, a warning.
         let mut edited = p.clone();
         edited.cases.get_mut("vasc02").unwrap().geometry_sha256 = "0".repeat(64);
         edited.save(&dir).unwrap();
-        let c = check_run(&dir, &spec, &["vasc01".into(), "vasc02".into()], true).unwrap();
-        assert_eq!(c.mismatches.len(), 1);
-        assert!(c.mismatches[0].to_string().contains("'vasc02'"));
+        let c = check_run(&dir, &spec, &all, true).unwrap();
+        let err = c.enforce(&dir, false).unwrap_err().to_string();
+        assert!(err.contains("'vasc02'"), "{err}");
+        assert!(err.contains(&"0".repeat(64)), "{err}");
+        assert!(err.contains(&p.cases["vasc02"].geometry_sha256), "{err}");
+        assert!(!err.contains("'vasc01'"), "{err}");
+        let warnings = c.enforce(&dir, true).unwrap();
+        assert_eq!(warnings.len(), 1);
+        assert!(warnings[0].contains("'vasc02'"));
         // A case the run never had is not checked.
         assert!(check_run(&dir, &spec, &["vasc03".into()], true)
             .unwrap()
-            .mismatches
+            .enforce(&dir, false)
+            .unwrap()
             .is_empty());
 
-        // No file: unrecorded.
+        // No file: unrecorded, a warning whether or not changes are allowed.
         std::fs::remove_file(dir.join(PROVENANCE_FILE)).unwrap();
-        let c = check_run(&dir, &spec, &[], true).unwrap();
-        assert_eq!(c.mismatches, vec![Mismatch::Unrecorded]);
+        let c = check_run(&dir, &spec, &all, true).unwrap();
+        assert_eq!(c, RunCheck::Unrecorded);
+        let w = c.enforce(&dir, false).unwrap();
+        assert!(w.len() == 1 && w[0].contains(PROVENANCE_FILE), "{w:?}");
+        // A damaged file is an error naming it.
+        std::fs::write(dir.join(PROVENANCE_FILE), "commit = 3\n").unwrap();
+        let e = check_run(&dir, &spec, &all, true).unwrap_err().to_string();
+        assert!(e.contains(PROVENANCE_FILE), "{e}");
         let _ = std::fs::remove_dir_all(&dir);
     }
 

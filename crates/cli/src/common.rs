@@ -8,8 +8,47 @@
 
 use std::path::Path;
 
-use anyhow::{Context, Result};
+use anyhow::{bail, Context, Result};
 use env::{EnvParams, RewardKind, TargetSubset};
+
+/// The commit this binary was built from (`git describe --always --dirty`, see build.rs),
+/// recorded in the run folders' `provenance.toml`.
+pub const COMMIT: &str = env!("ENDONAV_COMMIT");
+
+/// Check the run at `run` against its `provenance.toml` before `verb`ing it (`evaluate`,
+/// `resume`): its task `spec` as this build reads it (unless `check_settings` is false) and
+/// the geometry of `cases`. A change is an error naming it unless `allow` (then a warning);
+/// a run without provenance is a warning.
+pub fn check_provenance(
+    run: &Path,
+    spec: &agent::EnvSpec,
+    cases: &[String],
+    check_settings: bool,
+    allow: bool,
+    verb: &str,
+) -> Result<()> {
+    let check = agent::check_run(run, spec, cases, check_settings)?;
+    match check.enforce(run, allow) {
+        Ok(warnings) => {
+            for w in warnings {
+                eprintln!("warning: {w}");
+            }
+            Ok(())
+        }
+        Err(e) => {
+            let made_by = match &check {
+                agent::RunCheck::Checked {
+                    recorded_commit, ..
+                } => format!(" (the run was made by endonav {recorded_commit}; this is {COMMIT})"),
+                agent::RunCheck::Unrecorded => String::new(),
+            };
+            bail!(
+                "{e}\nrefusing to {verb} it{made_by}: its numbers would not be comparable with the run's. \
+                 Pass --allow-changed-provenance to {verb} it anyway."
+            )
+        }
+    }
+}
 
 /// A built-in case name (e.g. `vasc01`) or a path to a case JSON file (`env::load_case`:
 /// the same rule as every other front end).

@@ -2,8 +2,10 @@
 //!
 //! A controller is a scripted one (`--controller expert|random|push`) or the deterministic
 //! policy of a training checkpoint (`--checkpoint DIR`, [`agent::PolicyController`]); both
-//! run the episodes of `env::evaluation`'s schedule and get its per-case report. This file
-//! only parses, dispatches and prints.
+//! run the episodes of `env::evaluation`'s schedule and get its per-case report. A
+//! checkpoint's run is first checked against its `provenance.toml` (`agent::check_run`):
+//! changed case geometry or task settings are an error unless `--allow-changed-provenance`.
+//! This file only parses, dispatches and prints.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -15,7 +17,7 @@ use env::evaluation::{
 };
 use env::{CaseSet, Controller, EnvParams};
 
-use crate::common::{parse_targets, task_params, TargetsArg};
+use crate::common::{check_provenance, parse_targets, task_params, TargetsArg};
 use crate::report::{policy_controller, print_case_sources, print_table};
 
 /// Arguments of `endonav eval`.
@@ -78,6 +80,11 @@ pub struct Args {
     /// file.
     #[arg(long)]
     pub episodes_out: Option<PathBuf>,
+    /// With --checkpoint: evaluate even if the run's cases (geometry) or task settings
+    /// changed since it was made (its provenance.toml); otherwise that is an error naming
+    /// them.
+    #[arg(long, requires = "checkpoint")]
+    pub allow_changed_provenance: bool,
 }
 
 /// What chooses the actions: a scripted controller by name, or a trained policy.
@@ -119,6 +126,14 @@ pub fn run(args: Args) -> Result<ExitCode> {
                 if !args.cases.is_empty() || args.task.is_some() || args.targets.is_some() {
                     bail!("--cases, --task and --targets apply to the navigation task; {} is a toy-task run", dir.display());
                 }
+                check_provenance(
+                    dir,
+                    &spec,
+                    &[],
+                    true,
+                    args.allow_changed_provenance,
+                    "evaluate",
+                )?;
                 crate::toy::eval_toy(
                     dir,
                     args.episodes,
@@ -132,7 +147,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
             let (_, eval_params) = spec.nav_params()?;
             (
                 Source::Policy(policy),
-                Some(eval_params),
+                Some((spec, eval_params)),
                 args.seed.unwrap_or(config.eval_seed),
             )
         }
@@ -146,8 +161,20 @@ pub fn run(args: Args) -> Result<ExitCode> {
         args.task.as_deref(),
         &args.cases,
         args.targets.as_ref(),
-        run_params.as_ref(),
+        run_params.as_ref().map(|(_, p)| p),
     )?;
+    if let (Some(dir), Some((spec, _))) = (&args.checkpoint, &run_params) {
+        // The cases evaluated on (those the run also had) and, unless --task replaces it,
+        // the run's task settings must be what the run ran on.
+        check_provenance(
+            dir,
+            spec,
+            &params.cases,
+            args.task.is_none(),
+            args.allow_changed_provenance,
+            "evaluate",
+        )?;
+    }
     let cases = Arc::new(CaseSet::load(&params.cases).context("loading cases")?);
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(args.threads.unwrap_or(0))

@@ -6,7 +6,10 @@
 //! (`agent::PointReach`) with its memory variant, which learn in seconds.
 //!
 //! The task a run uses is saved as `env.toml` in its folder (`agent::EnvSpec`), so
-//! `--resume` and `endonav eval --checkpoint` rebuild the same environments. The navigation
+//! `--resume` and `endonav eval --checkpoint` rebuild the same environments; what it ran on
+//! (each case's geometry hash, the settings hash, the commit) as `provenance.toml`
+//! (`agent::Provenance`), which both check before they run (`--allow-changed-provenance`
+//! overrides). The navigation
 //! task's evaluations during training run exactly the episodes `endonav eval --checkpoint
 //! DIR` runs by default (same specs and seeds, `agent::ScheduledNav` on
 //! `env::evaluation`'s schedule), so that command reproduces `metrics.csv`'s figures.
@@ -23,7 +26,9 @@ use anyhow::{bail, Context, Result};
 use env::RewardKind;
 use indicatif::{ProgressBar, ProgressStyle};
 
-use crate::common::{parse_env_kind, parse_reward, parse_targets, read_task, TargetsArg};
+use crate::common::{
+    check_provenance, parse_env_kind, parse_reward, parse_targets, read_task, TargetsArg, COMMIT,
+};
 use crate::report::summary_line;
 
 /// Arguments of `endonav train`.
@@ -38,8 +43,8 @@ pub struct TrainArgs {
     /// toy). The task is `--task`.
     #[arg(long, required_unless_present = "resume", conflicts_with = "resume")]
     pub config: Option<PathBuf>,
-    /// Run folder to create: config.toml, env.toml, metrics.csv, progress.csv, checkpoint/,
-    /// best/, learning_curve.png.
+    /// Run folder to create: config.toml, env.toml, provenance.toml, metrics.csv,
+    /// progress.csv, checkpoint/, best/, learning_curve.png.
     #[arg(long, required_unless_present = "resume", conflicts_with = "resume")]
     pub out: Option<PathBuf>,
     /// Continue the run in this folder from its last checkpoint (same numbers as an
@@ -81,6 +86,10 @@ pub struct TrainArgs {
     /// Do not evaluate best/ at the end (the closing table).
     #[arg(long)]
     pub no_final_table: bool,
+    /// With --resume: continue even if the run's cases (geometry) or task settings changed
+    /// since it was made (its provenance.toml); otherwise that is an error naming them.
+    #[arg(long, requires = "resume")]
+    pub allow_changed_provenance: bool,
 }
 
 /// The task of a new run from `--env`, `--task`, `--cases`, `--targets` and `--reward`.
@@ -141,6 +150,14 @@ pub fn run_train(args: TrainArgs) -> Result<ExitCode> {
     let (dir, outcome) = match (&args.resume, &args.config, &args.out) {
         (Some(dir), _, _) => {
             let spec = EnvSpec::load_near(dir)?;
+            check_provenance(
+                dir,
+                &spec,
+                &agent::case_sources(&spec),
+                true,
+                args.allow_changed_provenance,
+                "resume",
+            )?;
             let outcome = if spec.is_toy() {
                 resume_with(dir, toy_factory(&spec), &stop)?
             } else {
@@ -201,6 +218,7 @@ fn start_with<E: Environment>(
 ) -> Result<Outcome> {
     let trainer = Trainer::new(config, make, Some(out))?;
     spec.save(out)?;
+    agent::Provenance::of(spec, COMMIT)?.save(out)?;
     drive(trainer, out, stop)
 }
 

@@ -55,7 +55,8 @@
 //!
 //! # Cases and evaluation
 //! [`load_case`] is the one rule for "a built-in name or a case file"; a [`CaseSet`] indexes
-//! the cases once and gives each a unique report key ([`case_keys`]). The
+//! the cases once and gives each a unique report key ([`case_keys`]). [`geometry_sha256`] is a
+//! case's content hash (what a run's `provenance.toml` records). The
 //! [`evaluation`](mod@evaluation) module is the evaluation protocol every front end runs:
 //! the episode schedule ([`evaluation::episode_spec`], [`evaluation::episode_seed`]), the
 //! named controllers and baselines, running a controller over the schedule in parallel, and
@@ -72,6 +73,7 @@ mod episode;
 mod error;
 pub mod evaluation;
 mod expert;
+mod fingerprint;
 mod irl_model;
 mod metrics;
 mod observation;
@@ -105,6 +107,7 @@ pub use episode::{
 };
 pub use error::{EnvError, Result};
 pub use expert::{Expert, ExpertParams};
+pub use fingerprint::{geometry_sha256, sha256_hex};
 pub use irl_model::{
     DenseLayer, IrlModelInfo, IrlModelPaths, IrlRewardModel, IrlRewardNet, IRL_MODEL_FILE,
     IRL_MODEL_FORMAT, IRL_MODEL_VERSION,
