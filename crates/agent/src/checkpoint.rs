@@ -3,15 +3,16 @@
 //! in `resume.rs`.
 //!
 //! Why one file: a checkpoint has several parts (networks, optimiser states, replay, counters,
-//! RNG states) that must change together. They are written into `checkpoint.bin.tmp` and
-//! renamed over `checkpoint.bin` in one step, so a crash leaves either the old or the new
-//! checkpoint, never a mix. Network and optimiser sections hold burn's own record bytes
+//! RNG states) that must change together. They are written into `checkpoint.bin.tmp`, synced
+//! and renamed over `checkpoint.bin` in one step, so a crash leaves either the old or the new
+//! checkpoint, never a mix. A CRC-32 of everything before it closes the file (format
+//! `ENCKPT02`), so a truncated or bit-flipped checkpoint is refused, never loaded; files of
+//! the earlier format `ENCKPT01` (no checksum) still read. Network and optimiser sections hold burn's own record bytes
 //! (burnpack); the rest is JSON (scalars) or little-endian binary (arrays, exact f32 bits).
 
 use std::collections::BTreeMap;
 use std::fs;
-use std::io::{BufReader, BufWriter, Read, Write};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use burn::module::Module;
 use burn::store::ModuleRecord;
@@ -26,7 +27,9 @@ use crate::nets::Actor;
 use crate::policy::PolicySnapshot;
 use crate::sac::Learner;
 
-const MAGIC: &[u8; 8] = b"ENCKPT01";
+const MAGIC: &[u8; 8] = b"ENCKPT02";
+/// The format before checksums: read, never written.
+const MAGIC_V1: &[u8; 8] = b"ENCKPT01";
 
 /// Named byte sections of a checkpoint.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -49,62 +52,80 @@ impl Bundle {
             .ok_or_else(|| AgentError::Checkpoint(format!("missing section `{name}`")))
     }
 
-    /// Writes the bundle to `path` atomically (temporary file, fsync, rename).
-    pub fn write_atomic(&self, path: &Path) -> Result<(), AgentError> {
-        let tmp = PathBuf::from(format!("{}.tmp", path.display()));
-        let file = fs::File::create(&tmp).map_err(|e| AgentError::io(&tmp, e))?;
-        let mut w = BufWriter::new(file);
-        let mut write = || -> std::io::Result<()> {
-            w.write_all(MAGIC)?;
-            w.write_all(&(self.sections.len() as u64).to_le_bytes())?;
-            for (name, bytes) in &self.sections {
-                w.write_all(&(name.len() as u64).to_le_bytes())?;
-                w.write_all(name.as_bytes())?;
-                w.write_all(&(bytes.len() as u64).to_le_bytes())?;
-                w.write_all(bytes)?;
-            }
-            w.flush()?;
-            w.get_ref().sync_all()
-        };
-        write().map_err(|e| AgentError::io(&tmp, e))?;
-        fs::rename(&tmp, path).map_err(|e| AgentError::io(path, e))
+    /// The file's bytes: magic, section count, (name length, name, length, bytes)…, then the
+    /// CRC-32 of all of it (little-endian u32).
+    fn encode(&self) -> Vec<u8> {
+        let size: usize = self.sections.iter().map(|(n, b)| 16 + n.len() + b.len()).sum();
+        let mut out = Vec::with_capacity(20 + size);
+        out.extend_from_slice(MAGIC);
+        out.extend_from_slice(&(self.sections.len() as u64).to_le_bytes());
+        for (name, bytes) in &self.sections {
+            out.extend_from_slice(&(name.len() as u64).to_le_bytes());
+            out.extend_from_slice(name.as_bytes());
+            out.extend_from_slice(&(bytes.len() as u64).to_le_bytes());
+            out.extend_from_slice(bytes);
+        }
+        let crc = crc32fast::hash(&out);
+        out.extend_from_slice(&crc.to_le_bytes());
+        out
     }
 
-    /// Reads a bundle written by [`Bundle::write_atomic`].
+    /// Writes the bundle to `path` crash-safely (temporary file, fsync, rename, folder sync).
+    pub fn write_atomic(&self, path: &Path) -> Result<(), AgentError> {
+        crate::fsutil::write_atomic(path, &self.encode())
+    }
+
+    /// Reads a bundle written by [`Bundle::write_atomic`], refusing a file whose checksum,
+    /// sizes or magic do not match (the error names the file and what is wrong).
     pub fn read(path: &Path) -> Result<Self, AgentError> {
-        let file = fs::File::open(path).map_err(|e| AgentError::io(path, e))?;
-        let mut r = BufReader::new(file);
+        let data = fs::read(path).map_err(|e| AgentError::io(path, e))?;
         let bad = |what: &str| AgentError::Checkpoint(format!("{}: {what}", path.display()));
-        let mut magic = [0u8; 8];
-        r.read_exact(&mut magic).map_err(|_| bad("too short"))?;
-        if &magic != MAGIC {
-            return Err(bad("not an endonav checkpoint (bad magic)"));
-        }
-        let u64_of = |r: &mut BufReader<fs::File>| -> Result<u64, AgentError> {
-            let mut b = [0u8; 8];
-            r.read_exact(&mut b).map_err(|_| bad("truncated"))?;
-            Ok(u64::from_le_bytes(b))
+        let body = match data.get(..8) {
+            Some(m) if m == MAGIC => {
+                if data.len() < 20 {
+                    return Err(bad("truncated"));
+                }
+                let (body, crc) = data.split_at(data.len() - 4);
+                let stored = u32::from_le_bytes([crc[0], crc[1], crc[2], crc[3]]);
+                if crc32fast::hash(body) != stored {
+                    return Err(bad(
+                        "checksum mismatch: the file is truncated or corrupted (not loaded)",
+                    ));
+                }
+                body
+            }
+            Some(m) if m == MAGIC_V1 => &data[..],
+            Some(_) => return Err(bad("not an endonav checkpoint (bad magic)")),
+            None => return Err(bad("too short")),
         };
-        let n = u64_of(&mut r)?;
+        let mut at = 8usize;
+        let u64_at = |at: &mut usize| -> Result<u64, AgentError> {
+            let b = body.get(*at..*at + 8).ok_or_else(|| bad("truncated"))?;
+            *at += 8;
+            Ok(u64::from_le_bytes(b.try_into().expect("8 bytes")))
+        };
+        let n = u64_at(&mut at)?;
         let mut bundle = Bundle::default();
         for _ in 0..n {
-            let len = u64_of(&mut r)? as usize;
+            let len = u64_at(&mut at)? as usize;
             if len > 4096 {
                 return Err(bad("corrupt section name"));
             }
-            let mut name = vec![0u8; len];
-            r.read_exact(&mut name).map_err(|_| bad("truncated"))?;
-            let name = String::from_utf8(name).map_err(|_| bad("section name is not UTF-8"))?;
-            let len = u64_of(&mut r)? as usize;
-            let mut bytes = Vec::new();
-            (&mut r)
-                .take(len as u64)
-                .read_to_end(&mut bytes)
-                .map_err(|_| bad("truncated"))?;
-            if bytes.len() != len {
-                return Err(bad(&format!("section `{name}` truncated")));
-            }
-            bundle.sections.insert(name, bytes);
+            let name = body.get(at..at + len).ok_or_else(|| bad("truncated"))?;
+            at += len;
+            let name =
+                String::from_utf8(name.to_vec()).map_err(|_| bad("section name is not UTF-8"))?;
+            let len = u64_at(&mut at)?;
+            let end = usize::try_from(len)
+                .ok()
+                .and_then(|l| at.checked_add(l))
+                .filter(|&e| e <= body.len())
+                .ok_or_else(|| bad(&format!("section `{name}` truncated")))?;
+            bundle.sections.insert(name, body[at..end].to_vec());
+            at = end;
+        }
+        if at != body.len() {
+            return Err(bad("trailing bytes after the last section"));
         }
         Ok(bundle)
     }
@@ -207,8 +228,7 @@ pub fn save_policy(
         serde_json::to_vec_pretty(&info).unwrap_or_default(),
     );
     b.write_atomic(&dir.join("checkpoint.bin"))?;
-    let p = dir.join("config.toml");
-    fs::write(&p, config.to_toml()).map_err(|e| AgentError::io(&p, e))
+    crate::fsutil::write_atomic(&dir.join("config.toml"), config.to_toml().as_bytes())
 }
 
 /// Loads the policy of a checkpoint folder (`best/`, `checkpoint/`, or a run folder, which
@@ -219,7 +239,22 @@ pub fn load_policy(path: &Path) -> Result<(SacConfig, PolicySnapshot), AgentErro
         file = path.join("checkpoint").join("checkpoint.bin");
     }
     let b = Bundle::read(&file)?;
-    let config = SacConfig::from_toml_str(&String::from_utf8_lossy(b.get("config.toml")?), &file)?;
+    in_file(&file, policy_of(&b, &file))
+}
+
+/// Names `file` in a checkpoint error about one of its sections (which names only the
+/// section), so every error of a reader says which file was wrong.
+pub(crate) fn in_file<T>(file: &Path, r: Result<T, AgentError>) -> Result<T, AgentError> {
+    r.map_err(|e| match e {
+        AgentError::Checkpoint(m) if !m.contains(&*file.to_string_lossy()) => {
+            AgentError::Checkpoint(format!("{}: {m}", file.display()))
+        }
+        other => other,
+    })
+}
+
+fn policy_of(b: &Bundle, file: &Path) -> Result<(SacConfig, PolicySnapshot), AgentError> {
+    let config = SacConfig::from_toml_str(&String::from_utf8_lossy(b.get("config.toml")?), file)?;
     let info: serde_json::Value = serde_json::from_slice(b.get("info.json")?)
         .map_err(|e| AgentError::Checkpoint(format!("info.json: {e}")))?;
     let dim = |k: &str| {
@@ -242,7 +277,7 @@ mod tests {
     use super::*;
     use rand::{Rng, SeedableRng};
 
-    pub(crate) fn temp_dir(tag: &str) -> PathBuf {
+    pub(crate) fn temp_dir(tag: &str) -> std::path::PathBuf {
         let d = std::env::temp_dir().join(format!("endonav-agent-{tag}-{}", std::process::id()));
         let _ = fs::remove_dir_all(&d);
         fs::create_dir_all(&d).unwrap();
@@ -271,6 +306,19 @@ mod tests {
         assert!(Bundle::read(&p).is_err());
         fs::write(&p, b"garbage!").unwrap();
         assert!(Bundle::read(&p).is_err());
+        // A single flipped bit anywhere fails the checksum.
+        for at in [9, bytes.len() / 2, bytes.len() - 1] {
+            let mut flipped = bytes.clone();
+            flipped[at] ^= 0x04;
+            fs::write(&p, &flipped).unwrap();
+            let e = Bundle::read(&p).unwrap_err().to_string();
+            assert!(e.contains("c.bin"), "{e}");
+        }
+        // The earlier format (no checksum) still reads.
+        let mut v1 = bytes[..bytes.len() - 4].to_vec();
+        v1[..8].copy_from_slice(MAGIC_V1);
+        fs::write(&p, &v1).unwrap();
+        assert_eq!(Bundle::read(&p).unwrap(), b);
         fs::remove_dir_all(dir).unwrap();
     }
 

@@ -23,6 +23,7 @@ mod cpu_clock;
 mod embedder;
 mod error;
 mod evaluation;
+mod fsutil;
 pub mod irl;
 mod logbook;
 mod lstm_cpu;

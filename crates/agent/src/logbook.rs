@@ -89,24 +89,31 @@ pub(crate) fn append_line(path: &Path, header: &str, line: &str) -> Result<(), A
 }
 
 /// Drops rows of a CSV file whose first column (exploration steps) exceeds `steps`, so that
-/// a resumed run does not repeat rows written after its checkpoint.
+/// a resumed run does not repeat rows written after its checkpoint, and a partial last row
+/// (a process killed mid-append: fewer cells than the header, or no final newline). The
+/// file is rewritten crash-safely.
 pub(crate) fn truncate_rows(path: &Path, steps: u64) -> Result<(), AgentError> {
     let Ok(text) = fs::read_to_string(path) else {
         return Ok(());
     };
-    let kept: Vec<&str> = text
-        .lines()
-        .enumerate()
-        .filter(|(i, l)| {
-            *i == 0
-                || l.split(',')
-                    .next()
-                    .and_then(|s| s.parse::<u64>().ok())
-                    .is_some_and(|s| s <= steps)
-        })
-        .map(|(_, l)| l)
-        .collect();
-    fs::write(path, kept.join("\n") + "\n").map_err(|e| AgentError::io(path, e))
+    let complete = match text.rfind('\n') {
+        Some(i) => &text[..=i],
+        None => "",
+    };
+    let mut lines = complete.lines();
+    let Some(header) = lines.next() else {
+        return crate::fsutil::write_atomic(path, b"");
+    };
+    let cells = header.split(',').count();
+    let mut kept = vec![header];
+    kept.extend(lines.filter(|l| {
+        l.split(',').count() == cells
+            && l.split(',')
+                .next()
+                .and_then(|s| s.parse::<u64>().ok())
+                .is_some_and(|s| s <= steps)
+    }));
+    crate::fsutil::write_atomic(path, (kept.join("\n") + "\n").as_bytes())
 }
 
 #[cfg(test)]

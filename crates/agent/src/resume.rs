@@ -15,7 +15,7 @@ use burn::tensor::Bytes;
 use serde::{Deserialize, Serialize};
 
 use crate::checkpoint::{
-    bytes_to_f32s, f32s_to_bytes, load_module, record_bytes, Bundle, RngState,
+    bytes_to_f32s, f32s_to_bytes, in_file, load_module, record_bytes, Bundle, RngState,
 };
 use crate::config::SacConfig;
 use crate::error::AgentError;
@@ -138,9 +138,12 @@ impl<E: Environment> Trainer<E> {
         let b = Bundle::read(&file)?;
         let config =
             SacConfig::from_toml_str(&String::from_utf8_lossy(b.get("config.toml")?), &file)?;
-        let st: SavedState = serde_json::from_slice(b.get("state.json")?)
-            .map_err(|e| AgentError::Checkpoint(format!("state.json: {e}")))?;
-        let learner = restore_learner(&b, &config, &st)?;
+        let st: SavedState = in_file(
+            &file,
+            serde_json::from_slice(b.get("state.json")?)
+                .map_err(|e| AgentError::Checkpoint(format!("state.json: {e}"))),
+        )?;
+        let learner = in_file(&file, restore_learner(&b, &config, &st))?;
         let slots = replay_slots(&b, &config, &st, &mut make_env)?;
         let eval_envs = (0..config.eval_envs())
             .map(|i| make_env(EnvRole::Eval(i)).map_err(AgentError::Env))
@@ -149,7 +152,7 @@ impl<E: Environment> Trainer<E> {
             slots,
             threads: config.rollout_threads.max(1),
         };
-        let replay = Replay::read_from(&mut b.get("replay")?)?;
+        let replay = in_file(&file, Replay::read_from(&mut b.get("replay")?))?;
         for f in ["metrics.csv", "progress.csv"] {
             truncate_rows(&run_dir.join(f), st.counters.steps)?;
         }

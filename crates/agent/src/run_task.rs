@@ -136,7 +136,7 @@ impl EnvSpec {
             path: p.clone(),
             problem: e.to_string(),
         })?;
-        std::fs::write(&p, text).map_err(|e| AgentError::io(&p, e))
+        crate::fsutil::write_atomic(&p, text.as_bytes())
     }
 
     /// `env.toml` of a run folder, or of the parent of a checkpoint folder in one.

@@ -211,8 +211,7 @@ impl<E: Environment> Trainer<E> {
         let rollout = Rollout::new(envs, config.seed, config.lstm_units, config.rollout_threads)?;
         if let Some(dir) = run_dir {
             fs::create_dir_all(dir).map_err(|e| AgentError::io(dir, e))?;
-            let p = dir.join("config.toml");
-            fs::write(&p, config.to_toml()).map_err(|e| AgentError::io(&p, e))?;
+            crate::fsutil::write_atomic(&dir.join("config.toml"), config.to_toml().as_bytes())?;
             for f in ["metrics.csv", "progress.csv"] {
                 let _ = fs::remove_file(dir.join(f));
             }

@@ -28,6 +28,9 @@ pub enum BenchCmd {
     Env(crate::bench_env::EnvArgs),
     /// Drawing time of the pictures (case, episode, frame, learning curve, PNG, GIF).
     Draw(crate::bench_draw::DrawArgs),
+    /// Robustness soak: random and expert episodes over every built-in case with augmentation,
+    /// random device presets and friction; counts panics, NaN, escapes, solver failures.
+    Soak(crate::bench_soak::SoakArgs),
 }
 
 /// Arguments of `bench sim`.
@@ -69,6 +72,7 @@ pub fn run(cmd: BenchCmd) -> anyhow::Result<ExitCode> {
         BenchCmd::Sim(args) => bench_sim(args),
         BenchCmd::Env(args) => crate::bench_env::run(args),
         BenchCmd::Draw(args) => crate::bench_draw::run(args),
+        BenchCmd::Soak(args) => crate::bench_soak::run(args),
     }
 }
 

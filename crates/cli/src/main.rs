@@ -9,6 +9,7 @@ mod bench;
 mod bench_draw;
 mod bench_env;
 mod bench_learn;
+mod bench_soak;
 mod common;
 mod curve;
 mod demo;

@@ -141,7 +141,20 @@ pub fn run_train(args: TrainArgs) -> Result<ExitCode> {
     let (dir, outcome) = match (&args.resume, &args.config, &args.out) {
         (Some(dir), _, _) => {
             let spec = EnvSpec::load_near(dir)?;
-            let outcome = if spec.is_toy() {
+            let outcome = if !dir.join("checkpoint").join("checkpoint.bin").exists() {
+                // Stopped (or killed) before its first checkpoint: the folder holds its own
+                // settings, and a fresh start from them is the same run (runs are seeded).
+                let c = SacConfig::from_toml_file(&dir.join("config.toml"))?;
+                eprintln!(
+                    "{}: no checkpoint yet (the run stopped before its first one): starting it over from its own settings",
+                    dir.display()
+                );
+                if spec.is_toy() {
+                    start_with(&c, &spec, dir, toy_factory(&spec), &stop)?
+                } else {
+                    start_with(&c, &spec, dir, nav_factory(&spec, c.eval_seed)?, &stop)?
+                }
+            } else if spec.is_toy() {
                 resume_with(dir, toy_factory(&spec), &stop)?
             } else {
                 let config = agent::SacConfig::from_toml_file(&dir.join("config.toml"))?;
@@ -169,6 +182,7 @@ pub fn run_train(args: TrainArgs) -> Result<ExitCode> {
                     .with_context(|| format!("removing {}", out.display()))?;
             }
             let spec = run_spec(&args)?;
+            stage_run_folder(&c, &spec, out)?;
             let outcome = if spec.is_toy() {
                 start_with(&c, &spec, out, toy_factory(&spec), &stop)?
             } else {
@@ -190,6 +204,28 @@ pub fn run_train(args: TrainArgs) -> Result<ExitCode> {
         crate::report::print_checkpoint_table(&best)?;
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// Creates the run folder with its settings (`env.toml`, `config.toml`) in one step: they
+/// are written into `<out>.partial` and the folder is renamed to `out`, so a process killed
+/// at any moment leaves either no folder or one that `--resume` can continue.
+fn stage_run_folder(config: &SacConfig, spec: &EnvSpec, out: &Path) -> Result<()> {
+    // Without a trailing separator, so that `runs/x/` stages in `runs/x.partial`.
+    let out: PathBuf = out.components().collect();
+    let mut staging = out.as_os_str().to_owned();
+    staging.push(".partial");
+    let staging = PathBuf::from(staging);
+    if staging.exists() {
+        std::fs::remove_dir_all(&staging)
+            .with_context(|| format!("removing the stale {}", staging.display()))?;
+    }
+    std::fs::create_dir_all(&staging).with_context(|| format!("creating {}", staging.display()))?;
+    spec.save(&staging)?;
+    let p = staging.join("config.toml");
+    std::fs::write(&p, config.to_toml()).with_context(|| format!("writing {}", p.display()))?;
+    std::fs::rename(&staging, &out)
+        .with_context(|| format!("renaming {} to {}", staging.display(), out.display()))?;
+    Ok(())
 }
 
 fn start_with<E: Environment>(

@@ -457,8 +457,9 @@ impl VtpFile {
         };
         if !self.zlib {
             let n = word(0)?;
-            return bytes
-                .get(hs..hs + n)
+            return hs
+                .checked_add(n)
+                .and_then(|end| bytes.get(hs..end))
                 .map(<[u8]>::to_vec)
                 .ok_or_else(|| err(path, loc, format!("declares {n} bytes but fewer follow")));
         }
@@ -469,21 +470,36 @@ impl VtpFile {
             return Err(err(path, loc, "compression header is corrupt"));
         }
         let mut at = hs * (3 + blocks);
-        let mut out = Vec::with_capacity(blocks.saturating_mul(block_size).min(1 << 30));
+        // The header's sizes are not trusted for allocation: zlib inflates by at most ≈ 1 032×
+        // (RFC 1950/1951), so the output is bounded by the compressed bytes that are present,
+        // and each block is inflated only up to the size its header declares (+1 to detect
+        // more), so a file declaring 10⁹ bytes cannot make the reader allocate them
+        // (fuzz_readers: vtp).
+        let present_bound = bytes.len().saturating_mul(1032);
+        let mut out = Vec::with_capacity(blocks.saturating_mul(block_size).min(present_bound));
         for b in 0..blocks {
             let csize = word(3 + b)?;
-            let chunk = bytes
-                .get(at..at + csize)
+            let chunk = at
+                .checked_add(csize)
+                .and_then(|end| bytes.get(at..end))
                 .ok_or_else(|| err(path, loc, format!("compressed block {b} truncated")))?;
-            let mut dec = Vec::new();
-            flate2::read::ZlibDecoder::new(chunk)
-                .read_to_end(&mut dec)
-                .map_err(|e| err(path, loc, format!("compressed block {b}: {e}")))?;
             let want = if b + 1 == blocks && last_size != 0 {
                 last_size
             } else {
                 block_size
             };
+            if want > present_bound {
+                return Err(err(
+                    path,
+                    loc,
+                    format!("compressed block {b} declares {want} bytes, more than the file can hold"),
+                ));
+            }
+            let mut dec = Vec::new();
+            flate2::read::ZlibDecoder::new(chunk)
+                .take(want as u64 + 1)
+                .read_to_end(&mut dec)
+                .map_err(|e| err(path, loc, format!("compressed block {b}: {e}")))?;
             if dec.len() != want {
                 return Err(err(
                     path,

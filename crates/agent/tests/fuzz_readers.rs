@@ -1,0 +1,115 @@
+//! Fuzzing the learner's readers with structure-aware mutants of valid files (fuzzkit): the
+//! SAC learner TOML, the IRL trainer TOML and policy checkpoints (`checkpoint.bin`, whose
+//! sections hold the config, an info JSON and the weights). Properties per input: no panic,
+//! bounded time, bounded heap (a checkpoint's declared sizes must not be trusted), an error
+//! that names the file. `ENDONAV_FUZZ_CASES=N` runs N cases per target (scripts/fuzz.sh).
+
+use std::fs;
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use agent::irl::IrlConfig;
+use agent::{load_policy, save_policy, Learner, SacConfig};
+use fuzzkit::{cases_from_env, run, Report, Target};
+
+fn check(report: &Report, name: &str) {
+    fuzzkit::check(report, name, &Path::new(env!("CARGO_TARGET_TMPDIR")).join("fuzz-report"));
+}
+
+#[global_allocator]
+static ALLOC: fuzzkit::CountingAlloc = fuzzkit::CountingAlloc;
+
+fn scratch(name: &str) -> PathBuf {
+    let d = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("fuzz-agent-{name}"));
+    let _ = fs::remove_dir_all(&d);
+    fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn target(name: &'static str, seeds: Vec<Vec<u8>>, cases: usize, file: &str) -> Target {
+    Target {
+        name,
+        seeds,
+        corpus: fuzzkit::corpus(&Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/fuzz"), name),
+        cases: cases_from_env(cases),
+        time_limit: Duration::from_secs(20),
+        memory_limit_bytes: 512 << 20,
+        error_must_name: file.into(),
+        failure_dir: Path::new(env!("CARGO_TARGET_TMPDIR")).join("fuzz-failures"),
+    }
+}
+
+
+fn is_toml(b: &[u8]) -> bool {
+    std::str::from_utf8(b).is_ok_and(|s| s.parse::<toml::Table>().is_ok())
+}
+
+#[test]
+fn learner_toml_survives_mutation() {
+    let path = scratch("sac").join("learner.toml");
+    let seeds = vec![
+        SacConfig::default().to_toml().into_bytes(),
+        fs::read(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/quick.toml")).unwrap(),
+    ];
+    let t = target("learner-toml", seeds, 1500, "learner.toml");
+    let r = run(
+        &t,
+        move |b| {
+            let text = std::str::from_utf8(b).map_err(|e| format!("learner.toml: {e}"))?;
+            SacConfig::from_toml_str(text, &path).map(drop).map_err(|e| e.to_string())
+        },
+        is_toml,
+    );
+    check(&r, "learner-toml");
+}
+
+#[test]
+fn irl_toml_survives_mutation() {
+    let path = scratch("irl").join("irl.toml");
+    let seed = toml::to_string(&IrlConfig::default()).unwrap().into_bytes();
+    let t = target("irl-toml", vec![seed], 1000, "irl.toml");
+    let r = run(
+        &t,
+        move |b| {
+            let text = std::str::from_utf8(b).map_err(|e| format!("irl.toml: {e}"))?;
+            IrlConfig::from_toml_str(text, &path).map(drop).map_err(|e| e.to_string())
+        },
+        is_toml,
+    );
+    check(&r, "irl-toml");
+}
+
+#[test]
+fn policy_checkpoints_survive_mutation() {
+    let dir = scratch("ckpt-seed");
+    let config = SacConfig {
+        hidden: vec![16, 16],
+        lstm_units: 8,
+        ..SacConfig::default()
+    };
+    let learner = Learner::new(&config, 30, 4).unwrap();
+    save_policy(&dir, &config, &learner.actor, 123, &env::summarise(&[])).unwrap();
+    let seed = fs::read(dir.join("checkpoint.bin")).unwrap();
+    assert!(load_policy(&dir).is_ok());
+    let input = scratch("ckpt");
+    let file = input.join("checkpoint.bin");
+    // The file ends with a CRC-32 of the rest, which refuses every mutant; to reach the
+    // section parser and the readers of the sections behind it, 7 cases in 8 are re-sealed
+    // with a correct checksum (the 8th is written as mutated, testing the refusal).
+    let body = seed[..seed.len() - 4].to_vec();
+    let t = target("checkpoint", vec![body], 800, "checkpoint.bin");
+    let r = run(
+        &t,
+        move |b| {
+            let mut sealed = b.to_vec();
+            if b.len() % 8 != 0 {
+                sealed.extend_from_slice(&crc32fast::hash(b).to_le_bytes());
+            }
+            fs::write(&file, &sealed).map_err(|e| e.to_string())?;
+            load_policy(&input).map(drop).map_err(|e| e.to_string())
+        },
+        // A checkpoint "parses" when its magic and section table are intact: count those.
+        |b: &[u8]| b.starts_with(b"ENCKPT02"),
+    );
+    check(&r, "checkpoint");
+}
