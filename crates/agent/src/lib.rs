@@ -11,6 +11,8 @@
 //! - [`EnvSpec`]: the task of a run (`env.toml`) and the environments built from it
 //!   ([`nav_factory`], [`toy_factory`]; evaluation on `env::evaluation`'s schedule).
 //! - [`irl`]: maximum-entropy IRL reward networks from demonstrations (R2, R3, R5, R6).
+//! - [`experiment`]: grids of runs from one spec and the analysis of their report;
+//!   [`stats`]: the t-tests and the ANOVA it uses.
 //!
 //! Invariant: a run's numbers depend only on its configuration (seed included), its task and
 //! the CPU's instruction set, never on thread timing or load (see `train.rs`).
@@ -23,6 +25,7 @@ mod cpu_clock;
 mod embedder;
 mod error;
 mod evaluation;
+pub mod experiment;
 pub mod irl;
 mod logbook;
 mod lstm_cpu;
@@ -34,6 +37,7 @@ mod resume;
 mod rollout;
 mod run_task;
 mod sac;
+pub mod stats;
 mod task;
 mod toy;
 mod train;
