@@ -13,6 +13,8 @@ mod common;
 mod curve;
 mod demo;
 mod eval;
+mod experiment;
+mod experiment_fig;
 mod report;
 mod simulate;
 mod toy;
@@ -41,6 +43,10 @@ enum Command {
     /// Evaluate a controller (expert, random, push) or a trained checkpoint on the navigation
     /// task: the paper's metrics.
     Eval(eval::Args),
+    /// Experiments: a grid of training runs (rewards × seeds) from one spec, and its report
+    /// (the paper's tables, paired t-tests, ANOVA, learning curves against the baselines).
+    #[command(subcommand)]
+    Experiment(experiment::ExperimentCmd),
     /// Demonstrations: record with a controller, summarise a set.
     #[command(subcommand)]
     Demo(demo::DemoCmd),
@@ -66,6 +72,7 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Simulate(args) => simulate::run(args),
         Command::Train(args) => train::run_train(args),
         Command::Eval(args) => eval::run(args),
+        Command::Experiment(cmd) => experiment::run(cmd),
         Command::Demo(cmd) => demo::run(cmd),
         Command::Bench(BenchCmd::Sim(cmd)) => bench::run(cmd),
         Command::Bench(BenchCmd::Learn(args)) => bench_learn::run_learn(args),

@@ -122,22 +122,27 @@ fn run_spec(args: &TrainArgs) -> Result<EnvSpec> {
     Ok(EnvSpec::nav(train, eval))
 }
 
+/// A flag set by the first Ctrl-C (the trainer then finishes its phase and writes a
+/// checkpoint); a second Ctrl-C exits at once. Installed once per process.
+pub fn stop_on_ctrl_c() -> Result<Arc<AtomicBool>> {
+    let stop = Arc::new(AtomicBool::new(false));
+    let flag = stop.clone();
+    ctrlc::set_handler(move || {
+        if flag.swap(true, Ordering::SeqCst) {
+            eprintln!("\nsecond Ctrl-C: exiting without a checkpoint");
+            std::process::exit(130);
+        }
+        eprintln!(
+            "\nCtrl-C: finishing the current phase, then writing a checkpoint (Ctrl-C again to abort)"
+        );
+    })
+    .context("installing the Ctrl-C handler")?;
+    Ok(stop)
+}
+
 /// Run `endonav train`.
 pub fn run_train(args: TrainArgs) -> Result<ExitCode> {
-    let stop = Arc::new(AtomicBool::new(false));
-    {
-        let stop = stop.clone();
-        ctrlc::set_handler(move || {
-            if stop.swap(true, Ordering::SeqCst) {
-                eprintln!("\nsecond Ctrl-C: exiting without a checkpoint");
-                std::process::exit(130);
-            }
-            eprintln!(
-                "\nCtrl-C: finishing the current phase, then writing a checkpoint (Ctrl-C again to abort)"
-            );
-        })
-        .context("installing the Ctrl-C handler")?;
-    }
+    let stop = stop_on_ctrl_c()?;
     let (dir, outcome) = match (&args.resume, &args.config, &args.out) {
         (Some(dir), _, _) => {
             let spec = EnvSpec::load_near(dir)?;
@@ -192,7 +197,8 @@ pub fn run_train(args: TrainArgs) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-fn start_with<E: Environment>(
+/// Starts a new run in `out` (its `config.toml`, `env.toml`, …) and drives it.
+pub(crate) fn start_with<E: Environment>(
     config: &SacConfig,
     spec: &EnvSpec,
     out: &Path,
@@ -204,7 +210,8 @@ fn start_with<E: Environment>(
     drive(trainer, out, stop)
 }
 
-fn resume_with<E: Environment>(
+/// Resumes the run in `dir` from its checkpoint and drives it.
+pub(crate) fn resume_with<E: Environment>(
     dir: &Path,
     make: impl FnMut(EnvRole) -> Result<E, agent::EnvError>,
     stop: &AtomicBool,

@@ -116,7 +116,7 @@ pub struct ExperimentSpec {
 }
 
 /// One run of the grid.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub struct RunId {
     /// Its reward.
     pub reward: RewardKind,
