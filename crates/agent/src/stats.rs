@@ -114,8 +114,7 @@ pub fn welch_t_test(a: &[f64], b: &[f64]) -> Option<TTest> {
     let (va, vb) = (sa * sa / a.len() as f64, sb * sb / b.len() as f64);
     let se = (va + vb).sqrt();
     let df = if va + vb > 0.0 {
-        (va + vb).powi(2)
-            / (va * va / (a.len() - 1) as f64 + vb * vb / (b.len() - 1) as f64)
+        (va + vb).powi(2) / (va * va / (a.len() - 1) as f64 + vb * vb / (b.len() - 1) as f64)
     } else {
         (a.len() + b.len() - 2) as f64
     };
@@ -143,7 +142,12 @@ pub fn one_way_anova(groups: &[Vec<f64>]) -> Option<Anova> {
     let (df_b, df_w) = ((k - 1) as f64, (n - k) as f64);
     let (ms_b, ms_w) = (ss_between / df_b, ss_within / df_w);
     // Sums of squares below rounding noise of the values count as zero.
-    let tiny = 1e-12 * groups.iter().flat_map(|g| g.iter()).map(|x| x * x).sum::<f64>();
+    let tiny = 1e-12
+        * groups
+            .iter()
+            .flat_map(|g| g.iter())
+            .map(|x| x * x)
+            .sum::<f64>();
     let (f, p) = if ss_within > tiny {
         let f = ms_b / ms_w;
         let p = FisherSnedecor::new(df_b, df_w).map_or(f64::NAN, |d| d.sf(f));

@@ -203,10 +203,7 @@ fn p_text(p: f64) -> String {
 /// exploration steps.
 fn table_row(r: &Row, baseline: bool) -> String {
     let s = &r.pooled;
-    let success = pm(
-        Some((100.0 * s.success_rate, 100.0 * s.success_rate_sd)),
-        0,
-    );
+    let success = pm(Some((100.0 * s.success_rate, 100.0 * s.success_rate_sd)), 0);
     let seeds = if baseline {
         "–".into()
     } else {
@@ -214,7 +211,7 @@ fn table_row(r: &Row, baseline: bool) -> String {
     };
     let time = pm(s.procedure_time_s.zip(s.procedure_time_s_sd), 1);
     let path = pm(Some((100.0 * s.path_ratio, 100.0 * s.path_ratio_sd)), 1);
-    let force = pm(Some((s.mean_tip_force_n, s.mean_tip_force_n_sd)), 2);
+    let force = pm(Some((s.mean_tip_force_n, s.mean_tip_force_n_sd)), 3);
     let steps = if baseline {
         "–".into()
     } else {
@@ -247,7 +244,7 @@ fn test_row(t: &PairedTest) -> String {
             if r.p < ALPHA { "yes" } else { "no" }
         ),
         None => format!(
-            "| {} − {} | {} | – | – | – | – | – | too few pairs |",
+            "| {} − {} | {} | – | – | – | – | – | too few values |",
             t.a,
             t.b,
             t.metric.title()
@@ -257,6 +254,14 @@ fn test_row(t: &PairedTest) -> String {
 
 const TEST_HEADER: &str = "| pair | metric | n | mean difference | t | df | p | p < 0.05 |\n\
                            |---|---|---|---|---|---|---|---|\n";
+
+/// The target subset as its indices per side.
+fn targets_text(t: &env::TargetSubset) -> String {
+    match t.indices() {
+        Ok(ix) => format!("{ix:?} of each side"),
+        Err(_) => format!("{t:?}"),
+    }
+}
 
 /// The report's markdown.
 pub fn markdown(x: &ExperimentDir, a: &Analysis) -> String {
@@ -284,26 +289,23 @@ pub fn markdown(x: &ExperimentDir, a: &Analysis) -> String {
     );
     let _ = writeln!(
         s,
-        "- training: cases {}, targets {:?}, augmentation {}",
+        "- training: cases {}, targets {}, augmentation {}",
         spec.train.cases.join(", "),
-        spec.train.targets,
+        targets_text(&spec.train.targets),
         if spec.train.augmentation.enabled {
             let g = &spec.train.augmentation;
-            format!(
-                "height × {:?}, width × {:?}",
-                g.height_range, g.width_range
-            )
+            format!("height × {:?}, width × {:?}", g.height_range, g.width_range)
         } else {
             "off".into()
         }
     );
     let _ = writeln!(
         s,
-        "- evaluation: cases {}, targets {:?}, {} episodes (deterministic policy, seed {}), \
+        "- evaluation: cases {}, targets {}, {} episodes (deterministic policy, seed {}), \
          every {} exploration steps; the best model of a run is its evaluation with the \
          highest success rate",
         spec.eval.cases.join(", "),
-        spec.eval.targets,
+        targets_text(&spec.eval.targets),
         spec.learner.eval_episodes,
         spec.learner.eval_seed,
         spec.learner.eval_every_steps
@@ -353,6 +355,36 @@ pub fn markdown(x: &ExperimentDir, a: &Analysis) -> String {
         let _ = writeln!(s, "{}", table_row(r, true));
     }
 
+    let _ = writeln!(
+        s,
+        "\n### Spread across seeds\n\nEach seed's best model summarised on its own, then \
+         mean ± SD over the seeds (the training's seed-to-seed spread).\n"
+    );
+    let _ = writeln!(
+        s,
+        "| reward | seeds | success (%) | procedure time (s) | path ratio (%) | mean tip force (N) | exploration steps |"
+    );
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|");
+    for r in &a.rewards {
+        let per_seed: Vec<env::MetricsSummary> =
+            r.episodes.iter().map(|e| env::summarise(e)).collect();
+        let col = |f: &dyn Fn(&env::MetricsSummary) -> Option<f64>| -> Vec<f64> {
+            per_seed.iter().filter_map(f).collect()
+        };
+        let steps: Vec<f64> = r.best_steps.iter().map(|&n| n as f64).collect();
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {} | {} | {} | {} |",
+            r.label,
+            r.seeds.len(),
+            pm(spread(&col(&|m| Some(100.0 * m.success_rate))), 1),
+            pm(spread(&col(&|m| m.procedure_time_s)), 1),
+            pm(spread(&col(&|m| Some(100.0 * m.path_ratio))), 1),
+            pm(spread(&col(&|m| Some(m.mean_tip_force_n))), 3),
+            pm(spread(&steps), 0),
+        );
+    }
+
     let _ = writeln!(s, "\n## Against push-only\n");
     let _ = writeln!(
         s,
@@ -360,10 +392,22 @@ pub fn markdown(x: &ExperimentDir, a: &Analysis) -> String {
          every (seed, episode) pair; a reward beats push-only when the difference is positive \
          and p < {ALPHA}.\n"
     );
+    let baselines_text = a
+        .baselines
+        .iter()
+        .map(|b| format!("{} {:.1} %", b.label, 100.0 * b.pooled.success_rate))
+        .collect::<Vec<_>>()
+        .join(", ");
     for v in &a.verdicts {
+        let own = a
+            .rewards
+            .iter()
+            .find(|r| r.label == v.reward)
+            .map_or(f64::NAN, |r| 100.0 * r.pooled.success_rate);
         let line = match v.test {
             Some(t) => format!(
-                "- **{}**: {:+.1} points, p = {} (n = {}) → {}",
+                "- **{}** {own:.1} % ({baselines_text}): {:+.1} points against push-only, \
+                 p = {} (n = {}) → {}",
                 v.reward,
                 t.mean_diff,
                 p_text(t.p),
@@ -420,7 +464,10 @@ pub fn markdown(x: &ExperimentDir, a: &Analysis) -> String {
         "\n## One-way ANOVA over the rewards\n\nPer-episode values of every seed's best model, \
          one group per reward.\n"
     );
-    let _ = writeln!(s, "| metric | F | df | p | p < 0.05 |\n|---|---|---|---|---|");
+    let _ = writeln!(
+        s,
+        "| metric | F | df | p | p < 0.05 |\n|---|---|---|---|---|"
+    );
     for (m, r) in &a.anova {
         let line = match r {
             Some(r) => format!(
@@ -432,7 +479,10 @@ pub fn markdown(x: &ExperimentDir, a: &Analysis) -> String {
                 p_text(r.p),
                 if r.p < ALPHA { "yes" } else { "no" }
             ),
-            None => format!("| {} | – | – | – | needs ≥ 2 rewards |", m.title()),
+            None => format!(
+                "| {} | – | – | – | needs ≥ 2 rewards with values |",
+                m.title()
+            ),
         };
         let _ = writeln!(s, "{line}");
     }
@@ -452,11 +502,7 @@ pub fn markdown(x: &ExperimentDir, a: &Analysis) -> String {
              episodes, deterministic policy).\n\n| run | logged (%) | re-evaluated (%) |\n|---|---|---|"
         );
         for c in &a.consistency {
-            let _ = writeln!(
-                s,
-                "| {} | {:.1} | {:.1} |",
-                c.run, c.logged, c.reevaluated
-            );
+            let _ = writeln!(s, "| {} | {:.1} | {:.1} |", c.run, c.logged, c.reevaluated);
         }
     }
     s

@@ -125,15 +125,15 @@ fn picture(spec: &ExperimentSpec, a: &Analysis) -> Result<Canvas> {
             3.0,
             colour,
         );
-        let seeds = a
-            .curves
-            .iter()
-            .filter(|(_, r, _)| *r == reward)
-            .count();
+        let seeds = a.curves.iter().filter(|(_, r, _)| *r == reward).count();
         let style = TextStyle::new(14.0, axis).anchor(Anchor::Left);
         c.text(
             [legend_x + 38.0, legend_y],
-            &format!("{} ({seeds} seeds)", reward.name()),
+            &format!(
+                "{} ({seeds} seed{})",
+                reward.name(),
+                if seeds == 1 { "" } else { "s" }
+            ),
             &style,
         );
         legend_y += 24.0;

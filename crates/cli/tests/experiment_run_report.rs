@@ -50,7 +50,10 @@ targets = "experiment1_eval"
 
 fn run_grid(spec: &Path, out: &Path, resume: bool) -> Output {
     let mut cmd = endonav();
-    cmd.args(["experiment", "run"]).arg(spec).arg("--out").arg(out);
+    cmd.args(["experiment", "run"])
+        .arg(spec)
+        .arg("--out")
+        .arg(out);
     if resume {
         cmd.arg("--resume");
     }
@@ -87,7 +90,10 @@ fn tiny_grid_runs_resumes_without_retraining_and_reports() {
         assert_eq!(metrics.lines().count(), 3, "{run}:\n{metrics}");
         let env_toml = read(out.join("runs").join(run).join("env.toml"));
         let reward = &run[..2];
-        assert!(env_toml.contains(&format!("reward = \"{reward}\"")), "{env_toml}");
+        assert!(
+            env_toml.contains(&format!("reward = \"{reward}\"")),
+            "{env_toml}"
+        );
     }
     let before: Vec<String> = ["metrics.csv", "progress.csv"]
         .iter()
@@ -120,7 +126,11 @@ fn tiny_grid_runs_resumes_without_retraining_and_reports() {
 
     // a spec that resolves differently is refused on --resume
     let other = dir.join("other.toml");
-    std::fs::write(&other, SPEC.replace("total_steps = 200", "total_steps = 300")).unwrap();
+    std::fs::write(
+        &other,
+        SPEC.replace("total_steps = 200", "total_steps = 300"),
+    )
+    .unwrap();
     let refused = run_grid(&other, &out, true);
     assert!(!refused.status.success());
     assert!(String::from_utf8_lossy(&refused.stderr).contains("learner"));

@@ -377,7 +377,11 @@ mod tests {
         );
         let push = row_of(
             "push",
-            vec![vec![ep(false, 1.0, 0.0), ep(true, 5.0, 0.1), ep(false, 2.0, 0.2)]],
+            vec![vec![
+                ep(false, 1.0, 0.0),
+                ep(true, 5.0, 0.1),
+                ep(false, 2.0, 0.2),
+            ]],
         );
         // success pairs: 2 seeds × 3 episodes against the one baseline evaluation
         let t = paired(&a, &push, Metric::Success).test.unwrap();

@@ -152,7 +152,9 @@ impl ExperimentDir {
     }
 
     fn done_path(&self, id: RunId) -> PathBuf {
-        self.dir.join("runs").join(format!("{}.done.json", id.name()))
+        self.dir
+            .join("runs")
+            .join(format!("{}.done.json", id.name()))
     }
 
     /// The per-episode evaluation file of a run's best model or of a baseline.

@@ -273,7 +273,10 @@ impl ExperimentSpec {
             ));
         }
         if self.baselines.is_empty() {
-            return bad("baselines: list at least `push` (the report compares every reward with push-only)".into());
+            return bad(
+                "baselines: list at least `push` (the report compares every reward with push-only)"
+                    .into(),
+            );
         }
         for b in &self.baselines {
             if env::evaluation::make_controller(b).is_err() {
@@ -284,7 +287,9 @@ impl ExperimentSpec {
             }
         }
         if !self.baselines.iter().any(|b| b == "push") {
-            return bad("baselines: must include `push` (every reward is tested against push-only)".into());
+            return bad(
+                "baselines: must include `push` (every reward is tested against push-only)".into(),
+            );
         }
         Ok(())
     }
@@ -294,7 +299,11 @@ impl ExperimentSpec {
     pub fn runs(&self) -> Vec<RunId> {
         self.seeds
             .iter()
-            .flat_map(|&seed| self.rewards.iter().map(move |&reward| RunId { reward, seed }))
+            .flat_map(|&seed| {
+                self.rewards
+                    .iter()
+                    .map(move |&reward| RunId { reward, seed })
+            })
             .collect()
     }
 
@@ -347,8 +356,8 @@ impl ExperimentSpec {
                     problem: format!("{e}{hint}"),
                 }
             };
-            let mut make =
-                crate::nav_factory(&task, self.learner.eval_seed).map_err(|e| fail(e.to_string()))?;
+            let mut make = crate::nav_factory(&task, self.learner.eval_seed)
+                .map_err(|e| fail(e.to_string()))?;
             for role in [crate::EnvRole::Train(0), crate::EnvRole::Eval(0)] {
                 let mut env = make(role).map_err(|e| fail(e.to_string()))?;
                 crate::Environment::reset(&mut env, self.learner.eval_seed)
@@ -369,7 +378,9 @@ fn resolve_learner(table: &toml::Table, origin: &Path) -> Result<SacConfig, Agen
     let mut merged = toml::Table::new();
     if let Some(preset) = table.get("preset") {
         let Some(rel) = preset.as_str() else {
-            return Err(bad("learner.preset: must be a path (a SacConfig TOML file)".into()));
+            return Err(bad(
+                "learner.preset: must be a path (a SacConfig TOML file)".into(),
+            ));
         };
         let path = origin.parent().unwrap_or(Path::new(".")).join(rel);
         let text = std::fs::read_to_string(&path).map_err(|e| {
@@ -449,21 +460,87 @@ targets = "experiment1_eval"
             (GOOD.replace("seeds = [0, 1]", "seeds = [0, 0]"), "seeds"),
             (GOOD.replace("[\"r1\", \"r4\"]", "[\"r1\", \"r9\"]"), "r9"),
             (GOOD.replace("[\"r1\", \"r4\"]", "[]"), "rewards"),
-            (GOOD.replace("total_steps = 1000", "total_stepz = 1000"), "total_stepz"),
-            (GOOD.replace("total_steps = 1000", "seed = 3"), "learner.seed"),
-            (GOOD.replace("eval_episodes = 4", "eval_episodes = 5"), "eval_episodes"),
-            (GOOD.replace("[train]", "[task]\nreward = \"r1\"\n[train]"), "task.reward"),
-            (GOOD.replace("[train]", "[task]\ncases = [\"vasc02\"]\n[train]"), "task.cases"),
-            (GOOD.replace("[train]", "[task]\nmax_steps = 0\n[train]"), "max_steps"),
-            (GOOD.replace("[eval]\n", "[eval]\naugmentation = {}\n"), "augmentation"),
-            (GOOD.replace("[train]", "baselines = [\"expert\"]\n[train]"), "push"),
-            (GOOD.replace("[train]", "baselines = [\"push\", \"oracle\"]\n[train]"), "oracle"),
-            (GOOD.replace("[learner]", "[learner]\npreset = \"nowhere.toml\""), "learner.preset"),
+            (
+                GOOD.replace("total_steps = 1000", "total_stepz = 1000"),
+                "total_stepz",
+            ),
+            (
+                GOOD.replace("total_steps = 1000", "seed = 3"),
+                "learner.seed",
+            ),
+            (
+                GOOD.replace("eval_episodes = 4", "eval_episodes = 5"),
+                "eval_episodes",
+            ),
+            (
+                GOOD.replace("[train]", "[task]\nreward = \"r1\"\n[train]"),
+                "task.reward",
+            ),
+            (
+                GOOD.replace("[train]", "[task]\ncases = [\"vasc02\"]\n[train]"),
+                "task.cases",
+            ),
+            (
+                GOOD.replace("[train]", "[task]\nmax_steps = 0\n[train]"),
+                "max_steps",
+            ),
+            (
+                GOOD.replace("[eval]\n", "[eval]\naugmentation = {}\n"),
+                "augmentation",
+            ),
+            (
+                GOOD.replace("seeds = [0, 1]", "seeds = [0, 1]\nbaselines = [\"expert\"]"),
+                "push",
+            ),
+            (
+                GOOD.replace(
+                    "seeds = [0, 1]",
+                    "seeds = [0, 1]\nbaselines = [\"push\", \"oracle\"]",
+                ),
+                "oracle",
+            ),
+            (
+                GOOD.replace("[learner]", "[learner]\npreset = \"nowhere.toml\""),
+                "learner.preset",
+            ),
         ];
         for (text, field) in cases {
             let e = err(&text);
             assert!(e.contains("spec.toml") && e.contains(field), "{field}: {e}");
         }
+    }
+
+    #[test]
+    fn the_committed_specs_load_at_the_papers_protocol() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../experiments");
+        for (file, steps, cases) in [
+            ("exp1.toml", 10_000_000, 1),
+            ("exp2.toml", 10_000_000, 2),
+            ("exp1-cpu.toml", 200_000, 1),
+            ("exp2-cpu.toml", 200_000, 2),
+        ] {
+            let path = dir.join(file);
+            let mut text = std::fs::read_to_string(&path).unwrap();
+            let paper = file == "exp1.toml" || file == "exp2.toml";
+            if paper && !cfg!(feature = "gpu") {
+                // the paper-scale specs use the GPU learner: without the feature they are
+                // refused up front, with the reason
+                let e = ExperimentSpec::from_toml_str(&text, &path).unwrap_err();
+                assert!(e.to_string().contains("gpu"), "{e}");
+                text = text.replace("[learner]\n", "[learner]\ncompute = \"cpu\"\n");
+            }
+            let s = ExperimentSpec::from_toml_str(&text, &path).unwrap_or_else(|e| panic!("{e}"));
+            assert_eq!(s.learner.total_steps, steps, "{file}");
+            // the paper's protocol: 80 deterministic evaluation episodes
+            assert_eq!(s.learner.eval_episodes, 80, "{file}");
+            assert_eq!(s.eval.cases.len(), cases, "{file}");
+            assert!(!s.eval.augmentation.enabled, "{file}");
+            assert!(s.seeds.len() >= 3, "{file}");
+        }
+        let exp2 = ExperimentSpec::load(&dir.join("exp2-cpu.toml")).unwrap();
+        assert!(exp2.train.augmentation.enabled);
+        assert_eq!(exp2.train.cases.len(), 10);
+        assert_eq!(exp2.eval.cases, ["vasc11", "vasc12"]);
     }
 
     #[test]
