@@ -57,7 +57,7 @@ pub fn mean_sd(xs: &[f64]) -> (f64, f64) {
 
 /// Two-tailed p of a t statistic with `df` degrees of freedom.
 pub fn t_two_tailed_p(t: f64, df: f64) -> f64 {
-    if t.is_nan() || !(df > 0.0) {
+    if t.is_nan() || df.is_nan() || df <= 0.0 {
         return f64::NAN;
     }
     if t.is_infinite() {

@@ -140,7 +140,7 @@ fn finished_of(metrics_csv: &Path) -> Result<Finished> {
         .with_context(|| format!("reading {}", metrics_csv.display()))?;
     let mut lines = text.lines().filter(|l| !l.trim().is_empty());
     let header: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
-    let last: Vec<&str> = lines.last().unwrap_or_default().split(',').collect();
+    let last: Vec<&str> = lines.next_back().unwrap_or_default().split(',').collect();
     let cell = |name: &str| {
         header
             .iter()

@@ -167,7 +167,7 @@ fn picture(spec: &ExperimentSpec, a: &Analysis) -> Result<Canvas> {
 fn dashed(c: &mut Canvas, a: [f64; 2], b: [f64; 2], width_px: f64, colour: Rgb) {
     let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
     let len = dx.hypot(dy);
-    if !(len > 0.0) {
+    if len.is_nan() || len <= 0.0 {
         return;
     }
     let (ux, uy) = (dx / len, dy / len);

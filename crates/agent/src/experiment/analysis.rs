@@ -121,6 +121,10 @@ pub struct Consistency {
     pub reevaluated: f64,
 }
 
+/// A run's learning curve: its name, its reward, `(exploration steps, success 0–1)` per
+/// evaluation.
+pub type Curve = (String, RewardKind, Vec<(u64, f64)>);
+
 /// Everything a report shows.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Analysis {
@@ -139,7 +143,7 @@ pub struct Analysis {
     /// Each reward against push-only.
     pub verdicts: Vec<Verdict>,
     /// Learning curves `(steps, success 0–1)` of every run with evaluations.
-    pub curves: Vec<(String, RewardKind, Vec<(u64, f64)>)>,
+    pub curves: Vec<Curve>,
     /// Runs of the grid not finished (left out of the tables).
     pub unfinished: Vec<String>,
     /// Re-evaluation check of each best model.

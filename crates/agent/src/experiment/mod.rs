@@ -15,8 +15,8 @@ mod grid;
 mod spec;
 
 pub use analysis::{
-    analyse, compare_experiments, spread, Analysis, Consistency, Metric, PairedTest, Row, Verdict,
-    ALPHA,
+    analyse, compare_experiments, spread, Analysis, Consistency, Curve, Metric, PairedTest, Row,
+    Verdict, ALPHA,
 };
 pub use grid::{
     best_row, learning_curve, BestRow, EpisodeEvals, EpisodeRecord, ExperimentDir, Finished,
