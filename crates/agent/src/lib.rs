@@ -13,6 +13,8 @@
 //! - [`Provenance`]: what a run ran on (`provenance.toml`: case geometry and settings hashes,
 //!   commit) and [`check_run`], which `eval --checkpoint` and `train --resume` apply.
 //! - [`irl`]: maximum-entropy IRL reward networks from demonstrations (R2, R3, R5, R6).
+//! - [`experiment`]: grids of runs from one spec and the analysis of their report;
+//!   [`stats`]: the t-tests and the ANOVA it uses.
 //!
 //! Invariant: a run's numbers depend only on its configuration (seed included), its task and
 //! the CPU's instruction set, never on thread timing or load (see `train.rs`).
@@ -25,6 +27,7 @@ mod cpu_clock;
 mod embedder;
 mod error;
 mod evaluation;
+pub mod experiment;
 mod fsutil;
 pub mod irl;
 mod logbook;
@@ -38,6 +41,7 @@ mod resume;
 mod rollout;
 mod run_task;
 mod sac;
+pub mod stats;
 mod task;
 mod toy;
 mod train;
