@@ -55,7 +55,11 @@ impl Bundle {
     /// The file's bytes: magic, section count, (name length, name, length, bytes)…, then the
     /// CRC-32 of all of it (little-endian u32).
     fn encode(&self) -> Vec<u8> {
-        let size: usize = self.sections.iter().map(|(n, b)| 16 + n.len() + b.len()).sum();
+        let size: usize = self
+            .sections
+            .iter()
+            .map(|(n, b)| 16 + n.len() + b.len())
+            .sum();
         let mut out = Vec::with_capacity(20 + size);
         out.extend_from_slice(MAGIC);
         out.extend_from_slice(&(self.sections.len() as u64).to_le_bytes());

@@ -40,7 +40,11 @@ pub(crate) fn commit(tmp: &Path, path: &Path) -> Result<(), AgentError> {
 /// Best effort: a folder's entries to disk (not supported on every platform or file system;
 /// the rename is atomic for readers either way).
 pub(crate) fn sync_dir(dir: &Path) {
-    let dir = if dir.as_os_str().is_empty() { Path::new(".") } else { dir };
+    let dir = if dir.as_os_str().is_empty() {
+        Path::new(".")
+    } else {
+        dir
+    };
     if let Ok(d) = fs::File::open(dir) {
         let _ = d.sync_all();
     }

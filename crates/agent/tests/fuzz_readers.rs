@@ -13,7 +13,11 @@ use agent::{load_policy, save_policy, Learner, SacConfig};
 use fuzzkit::{cases_from_env, run, Report, Target};
 
 fn check(report: &Report, name: &str) {
-    fuzzkit::check(report, name, &Path::new(env!("CARGO_TARGET_TMPDIR")).join("fuzz-report"));
+    fuzzkit::check(
+        report,
+        name,
+        &Path::new(env!("CARGO_TARGET_TMPDIR")).join("fuzz-report"),
+    );
 }
 
 #[global_allocator]
@@ -30,7 +34,10 @@ fn target(name: &'static str, seeds: Vec<Vec<u8>>, cases: usize, file: &str) -> 
     Target {
         name,
         seeds,
-        corpus: fuzzkit::corpus(&Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/fuzz"), name),
+        corpus: fuzzkit::corpus(
+            &Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/fuzz"),
+            name,
+        ),
         cases: cases_from_env(cases),
         time_limit: Duration::from_secs(20),
         memory_limit_bytes: 512 << 20,
@@ -38,7 +45,6 @@ fn target(name: &'static str, seeds: Vec<Vec<u8>>, cases: usize, file: &str) -> 
         failure_dir: Path::new(env!("CARGO_TARGET_TMPDIR")).join("fuzz-failures"),
     }
 }
-
 
 fn is_toml(b: &[u8]) -> bool {
     std::str::from_utf8(b).is_ok_and(|s| s.parse::<toml::Table>().is_ok())
@@ -56,7 +62,9 @@ fn learner_toml_survives_mutation() {
         &t,
         move |b| {
             let text = std::str::from_utf8(b).map_err(|e| format!("learner.toml: {e}"))?;
-            SacConfig::from_toml_str(text, &path).map(drop).map_err(|e| e.to_string())
+            SacConfig::from_toml_str(text, &path)
+                .map(drop)
+                .map_err(|e| e.to_string())
         },
         is_toml,
     );
@@ -72,7 +80,9 @@ fn irl_toml_survives_mutation() {
         &t,
         move |b| {
             let text = std::str::from_utf8(b).map_err(|e| format!("irl.toml: {e}"))?;
-            IrlConfig::from_toml_str(text, &path).map(drop).map_err(|e| e.to_string())
+            IrlConfig::from_toml_str(text, &path)
+                .map(drop)
+                .map_err(|e| e.to_string())
         },
         is_toml,
     );
@@ -102,7 +112,7 @@ fn policy_checkpoints_survive_mutation() {
         &t,
         move |b| {
             let mut sealed = b.to_vec();
-            if b.len() % 8 != 0 {
+            if !b.len().is_multiple_of(8) {
                 sealed.extend_from_slice(&crc32fast::hash(b).to_le_bytes());
             }
             fs::write(&file, &sealed).map_err(|e| e.to_string())?;

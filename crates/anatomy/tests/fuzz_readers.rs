@@ -11,14 +11,18 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use anatomy::{
-    builtin_case, build_case, import_folder, read_csv_curve, read_mesh, read_slicer_curve,
+    build_case, builtin_case, import_folder, read_csv_curve, read_mesh, read_slicer_curve,
     read_vtp_centerlines, write_obj, write_slicer_curve, write_stl, write_tree_csv,
     write_vtp_centerlines, Case, ImportSpec, TriMesh,
 };
 use fuzzkit::{cases_from_env, run, Report, Target};
 
 fn check(report: &Report, name: &str) {
-    fuzzkit::check(report, name, &Path::new(env!("CARGO_TARGET_TMPDIR")).join("fuzz-report"));
+    fuzzkit::check(
+        report,
+        name,
+        &Path::new(env!("CARGO_TARGET_TMPDIR")).join("fuzz-report"),
+    );
 }
 
 #[global_allocator]
@@ -32,14 +36,22 @@ fn scratch(name: &str) -> PathBuf {
 }
 
 fn data(name: &str) -> Vec<u8> {
-    fs::read(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data").join(name)).unwrap()
+    fs::read(
+        Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("tests/data")
+            .join(name),
+    )
+    .unwrap()
 }
 
 fn target(name: &'static str, seeds: Vec<Vec<u8>>, cases: usize, file: &Path) -> Target {
     Target {
         name,
         seeds,
-        corpus: fuzzkit::corpus(&Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/fuzz"), name),
+        corpus: fuzzkit::corpus(
+            &Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/fuzz"),
+            name,
+        ),
         cases: cases_from_env(cases),
         time_limit: Duration::from_secs(10),
         memory_limit_bytes: 512 << 20,
@@ -47,7 +59,6 @@ fn target(name: &'static str, seeds: Vec<Vec<u8>>, cases: usize, file: &Path) ->
         failure_dir: Path::new(env!("CARGO_TARGET_TMPDIR")).join("fuzz-failures"),
     }
 }
-
 
 fn is_json(b: &[u8]) -> bool {
     serde_json::from_slice::<serde_json::Value>(b).is_ok()
@@ -59,9 +70,13 @@ fn is_toml(b: &[u8]) -> bool {
 
 /// UTF-8 whose lines all have the first line's number of commas (a CSV that parses).
 fn is_csv(b: &[u8]) -> bool {
-    let Ok(s) = std::str::from_utf8(b) else { return false };
+    let Ok(s) = std::str::from_utf8(b) else {
+        return false;
+    };
     let mut lines = s.lines().filter(|l| !l.trim().is_empty());
-    let Some(first) = lines.next() else { return false };
+    let Some(first) = lines.next() else {
+        return false;
+    };
     let n = first.matches(',').count();
     lines.all(|l| l.matches(',').count() == n)
 }
@@ -72,12 +87,16 @@ fn is_xml(b: &[u8]) -> bool {
         .windows(b"<AppendedData".len())
         .position(|w| w == b"<AppendedData")
         .unwrap_or(b.len());
-    let Ok(s) = std::str::from_utf8(&b[..end]) else { return false };
+    let Ok(s) = std::str::from_utf8(&b[..end]) else {
+        return false;
+    };
     let mut depth = 0i64;
     let mut rest = s;
     while let Some(i) = rest.find('<') {
         rest = &rest[i + 1..];
-        let Some(j) = rest.find('>') else { return false };
+        let Some(j) = rest.find('>') else {
+            return false;
+        };
         let tag = &rest[..j];
         if tag.starts_with('?') || tag.starts_with('!') || tag.ends_with('/') {
         } else if tag.starts_with('/') {
@@ -142,7 +161,9 @@ fn slicer_markups_survive_mutation() {
         &t,
         move |b| {
             fs::write(&path, b).map_err(|e| e.to_string())?;
-            read_slicer_curve(&path).map(drop).map_err(|e| e.to_string())
+            read_slicer_curve(&path)
+                .map(drop)
+                .map_err(|e| e.to_string())
         },
         is_json,
     );
@@ -174,7 +195,9 @@ fn vtp_centerlines_survive_mutation() {
         &t,
         move |b| {
             fs::write(&path, b).map_err(|e| e.to_string())?;
-            read_vtp_centerlines(&path).map(drop).map_err(|e| e.to_string())
+            read_vtp_centerlines(&path)
+                .map(drop)
+                .map_err(|e| e.to_string())
         },
         is_xml,
     );
@@ -207,7 +230,11 @@ fn meshes_survive_mutation() {
     write_stl(&stl, &octahedron()).unwrap();
     for (name, seeds, ext) in [
         ("obj", vec![fs::read(&obj).unwrap()], "obj"),
-        ("stl", vec![fs::read(&stl).unwrap(), data("sphere_mesh.stl")], "stl"),
+        (
+            "stl",
+            vec![fs::read(&stl).unwrap(), data("sphere_mesh.stl")],
+            "stl",
+        ),
     ] {
         let path = dir.join(format!("input.{ext}"));
         let t = target(name, seeds, 1000, &path);
@@ -244,7 +271,9 @@ fn case_json_survives_mutation() {
         &t,
         move |b| {
             let text = std::str::from_utf8(b).map_err(|e| format!("{}: {e}", origin.display()))?;
-            Case::from_json(text, &origin).map(drop).map_err(|e| e.to_string())
+            Case::from_json(text, &origin)
+                .map(drop)
+                .map_err(|e| e.to_string())
         },
         is_json,
     );
@@ -335,7 +364,9 @@ fn folder_import_survives_mutated_curves() {
         &t,
         move |b| {
             fs::write(&path, b).map_err(|e| e.to_string())?;
-            import_folder(&folder, None).map(drop).map_err(|e| e.to_string())
+            import_folder(&folder, None)
+                .map(drop)
+                .map_err(|e| e.to_string())
         },
         is_csv,
     );
@@ -348,9 +379,18 @@ fn folder_import_survives_mutated_curves() {
         .collect();
     println!("fuzz import-folder: {r}");
     for f in &failures {
-        println!("  case {}: {} (input: {})", f.case, f.what, f.input.display());
+        println!(
+            "  case {}: {} (input: {})",
+            f.case,
+            f.what,
+            f.input.display()
+        );
     }
-    assert!(failures.is_empty(), "import-folder: {} failures (above)", failures.len());
+    assert!(
+        failures.is_empty(),
+        "import-folder: {} failures (above)",
+        failures.len()
+    );
 }
 
 /// Writes case `ENDONAV_FUZZ_SAVE=<case>` of the vtp target to the failure folder (how the
@@ -358,7 +398,10 @@ fn folder_import_survives_mutated_curves() {
 #[test]
 #[ignore]
 fn save_vtp_case() {
-    let Some(case) = std::env::var("ENDONAV_FUZZ_SAVE").ok().and_then(|v| v.parse().ok()) else {
+    let Some(case) = std::env::var("ENDONAV_FUZZ_SAVE")
+        .ok()
+        .and_then(|v| v.parse().ok())
+    else {
         return;
     };
     let t = vtp_target(&scratch("vtp-save"));
@@ -383,7 +426,11 @@ fn vtp_regression_zlib_block_declaring_1gib_is_refused() {
     t2.error_must_name.clear();
     let r2 = run(
         &t2,
-        move |_| read_vtp_centerlines(&path).map(drop).map_err(|e| e.to_string()),
+        move |_| {
+            read_vtp_centerlines(&path)
+                .map(drop)
+                .map_err(|e| e.to_string())
+        },
         |_| true,
     );
     assert!(r2.failures.is_empty(), "{:?}", r2.failures);

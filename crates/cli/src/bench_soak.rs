@@ -103,7 +103,7 @@ fn one_episode(
         p.physics.friction
     );
     let mut e = make_env(&p, set).with_context(|| what.clone())?;
-    let mut ctrl = make_controller(if k % 2 == 0 { "random" } else { "expert" })?;
+    let mut ctrl = make_controller(if k.is_multiple_of(2) { "random" } else { "expert" })?;
     ctrl.reset(rng.random());
     e.reset(Some(rng.random())).with_context(|| what.clone())?;
     let case = &e.case_data().context("no case after reset")?.case;
@@ -119,7 +119,10 @@ fn one_episode(
         t.steps += 1;
         if !(out.reward.is_finite() && out.obs.iter().all(|v| v.is_finite())) {
             t.non_finite += 1;
-            t.note(format!("{what}: non-finite observation or reward at step {}", t.steps));
+            t.note(format!(
+                "{what}: non-finite observation or reward at step {}",
+                t.steps
+            ));
         }
         if let Some(s) = e.snapshot() {
             let nodes = s
@@ -148,8 +151,7 @@ fn one_episode(
             break;
         }
     }
-    if e.episode_metrics().and_then(|m| m.truncation.as_ref())
-        == Some(&TruncationReason::SimError)
+    if e.episode_metrics().and_then(|m| m.truncation.as_ref()) == Some(&TruncationReason::SimError)
     {
         t.sim_errors += 1;
     }
@@ -176,7 +178,8 @@ pub fn run(a: SoakArgs) -> Result<ExitCode> {
             s.spawn(|| {
                 while done_steps.load(Ordering::Relaxed) < a.steps {
                     let k = next.fetch_add(1, Ordering::Relaxed);
-                    let r = catch_unwind(AssertUnwindSafe(|| one_episode(k, a.seed, &cases, &base)));
+                    let r =
+                        catch_unwind(AssertUnwindSafe(|| one_episode(k, a.seed, &cases, &base)));
                     let mut tot = total.lock().unwrap_or_else(|p| p.into_inner());
                     match r {
                         Ok(Ok(t)) => {

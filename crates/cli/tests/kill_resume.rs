@@ -69,7 +69,11 @@ fn killed_runs_resume_to_the_uninterrupted_numbers() {
     let reference = dir.join("reference");
     let t0 = Instant::now();
     let out = train(&config, &reference).output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let full = t0.elapsed();
     let want = numbers(&reference);
     assert_eq!(want.len(), 5, "header + 4 evaluations");
@@ -77,7 +81,9 @@ fn killed_runs_resume_to_the_uninterrupted_numbers() {
     // A seeded LCG for the kill moments: within the first 90 % of an uninterrupted run's time.
     let mut state = 0x2545_f491_4f6c_dd1du64;
     let mut next_delay = || {
-        state = state.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1);
+        state = state
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1);
         let frac = (state >> 11) as f64 / (1u64 << 53) as f64;
         Duration::from_secs_f64(full.as_secs_f64() * (0.05 + 0.85 * frac))
     };
@@ -112,17 +118,28 @@ fn killed_runs_resume_to_the_uninterrupted_numbers() {
         }
         assert_eq!(numbers(&run), want, "trial {trial}: resumed run differs");
     }
-    assert!(kills >= 3, "only {kills} kills landed: the test did not interrupt anything");
+    assert!(
+        kills >= 3,
+        "only {kills} kills landed: the test did not interrupt anything"
+    );
 }
 
 #[test]
 fn a_corrupted_checkpoint_is_refused() {
     let dir = scratch("corrupt");
     let config = dir.join("tiny.toml");
-    std::fs::write(&config, TINY.replace("total_steps = 480", "total_steps = 120")).unwrap();
+    std::fs::write(
+        &config,
+        TINY.replace("total_steps = 480", "total_steps = 120"),
+    )
+    .unwrap();
     let run = dir.join("run");
     let out = train(&config, &run).output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let ckpt = run.join("checkpoint/checkpoint.bin");
     let bytes = std::fs::read(&ckpt).unwrap();
     // One flipped bit in the middle of the weights, then a truncation.
@@ -140,11 +157,17 @@ fn a_corrupted_checkpoint_is_refused() {
             .output()
             .unwrap();
         let err = String::from_utf8_lossy(&out.stderr);
-        assert!(!out.status.success(), "{what}: a corrupted checkpoint was loaded");
+        assert!(
+            !out.status.success(),
+            "{what}: a corrupted checkpoint was loaded"
+        );
         assert!(err.contains("checkpoint.bin"), "{what}: {err}");
         let out = resume(&run).output().unwrap();
         let err = String::from_utf8_lossy(&out.stderr);
-        assert!(!out.status.success(), "{what}: resumed from a corrupted checkpoint");
+        assert!(
+            !out.status.success(),
+            "{what}: resumed from a corrupted checkpoint"
+        );
         assert!(err.contains("checkpoint.bin"), "{what}: {err}");
     }
 }

@@ -8,7 +8,15 @@ use std::process::Command;
 #[test]
 fn ten_thousand_step_soak_is_clean() {
     let out = Command::new(env!("CARGO_BIN_EXE_endonav"))
-        .args(["bench", "soak", "--steps", "10000", "--threads", "2", "--json"])
+        .args([
+            "bench",
+            "soak",
+            "--steps",
+            "10000",
+            "--threads",
+            "2",
+            "--json",
+        ])
         .output()
         .unwrap();
     let text = String::from_utf8_lossy(&out.stdout);
@@ -20,7 +28,10 @@ fn ten_thousand_step_soak_is_clean() {
     let v: serde_json::Value = serde_json::from_str(&text).unwrap();
     println!("{v}");
     assert!(v["steps"].as_u64().unwrap() >= 10_000);
-    assert!(v["episodes"].as_u64().unwrap() >= 24, "every case, both controllers");
+    assert!(
+        v["episodes"].as_u64().unwrap() >= 24,
+        "every case, both controllers"
+    );
     for k in ["panics", "non_finite", "escapes"] {
         assert_eq!(v[k], 0, "{k}: {v}");
     }

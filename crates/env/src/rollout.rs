@@ -74,7 +74,7 @@ fn record<S: Simulator>(
                 let (course, cd) = (env.course(), env.case_data());
                 let (course, cd) = (course.expect("running"), cd.expect("running"));
                 let loc = cd.centerlines.nearest(snap.guidewire_tip_mm());
-                course.in_wrong_branch(&cd.centerlines, &loc, env.params().wrong_branch_margin_mm)
+                course.in_wrong_branch(&loc, env.params().wrong_branch_margin_mm)
             },
             |o| o.info.wrong_branch,
         )),

@@ -10,13 +10,17 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use env::{
-    evaluation::make_env, read_demonstrations, run_episode, CaseSet, DemoWriter, DenseLayer, EnvParams,
-    IrlRewardNet, PushOnly, RandomController, IRL_MODEL_FORMAT, IRL_MODEL_VERSION,
+    evaluation::make_env, read_demonstrations, run_episode, CaseSet, DemoWriter, DenseLayer,
+    EnvParams, IrlRewardNet, PushOnly, RandomController, IRL_MODEL_FORMAT, IRL_MODEL_VERSION,
 };
 use fuzzkit::{cases_from_env, run, Report, Target};
 
 fn check(report: &Report, name: &str) {
-    fuzzkit::check(report, name, &Path::new(env!("CARGO_TARGET_TMPDIR")).join("fuzz-report"));
+    fuzzkit::check(
+        report,
+        name,
+        &Path::new(env!("CARGO_TARGET_TMPDIR")).join("fuzz-report"),
+    );
 }
 
 #[global_allocator]
@@ -33,7 +37,10 @@ fn target(name: &'static str, seeds: Vec<Vec<u8>>, cases: usize, names: &str) ->
     Target {
         name,
         seeds,
-        corpus: fuzzkit::corpus(&Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/fuzz"), name),
+        corpus: fuzzkit::corpus(
+            &Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/fuzz"),
+            name,
+        ),
         cases: cases_from_env(cases),
         time_limit: Duration::from_secs(20),
         memory_limit_bytes: 512 << 20,
@@ -41,7 +48,6 @@ fn target(name: &'static str, seeds: Vec<Vec<u8>>, cases: usize, names: &str) ->
         failure_dir: Path::new(env!("CARGO_TARGET_TMPDIR")).join("fuzz-failures"),
     }
 }
-
 
 fn is_json(b: &[u8]) -> bool {
     serde_json::from_slice::<serde_json::Value>(b).is_ok()
@@ -66,7 +72,10 @@ fn task_toml() -> String {
 fn task_toml_survives_mutation() {
     let cases = Arc::new(CaseSet::load(&["vasc01".to_string()]).unwrap());
     let seed = task_toml();
-    assert!(EnvParams::from_toml(&seed).is_ok(), "the seed itself must be valid");
+    assert!(
+        EnvParams::from_toml(&seed).is_ok(),
+        "the seed itself must be valid"
+    );
     let mut stepped = 0usize;
     let steps = Arc::new(std::sync::atomic::AtomicUsize::new(0));
     let counter = Arc::clone(&steps);
@@ -78,7 +87,7 @@ fn task_toml_survives_mutation() {
             let mut p = EnvParams::from_toml(text).map_err(|e| e.to_string())?;
             // A valid task must also build and step (1 case in 8, to bound the run time):
             // validation is what stands between a file and the solver.
-            if b.len() % 8 == 0 {
+            if b.len().is_multiple_of(8) {
                 p.cases = vec!["vasc01".into()];
                 let mut env = make_env(&p, &cases).map_err(|e| e.to_string())?;
                 env.reset(Some(1)).map_err(|e| e.to_string())?;
@@ -154,7 +163,8 @@ fn demonstrations_survive_mutation() {
             move |b| {
                 if jsonl {
                     std::str::from_utf8(b).is_ok_and(|s| {
-                        s.lines().all(|l| serde_json::from_str::<serde_json::Value>(l).is_ok())
+                        s.lines()
+                            .all(|l| serde_json::from_str::<serde_json::Value>(l).is_ok())
                     })
                 } else {
                     is_json(b)
@@ -172,7 +182,9 @@ fn reward_model_files_survive_mutation() {
     let dense = |inputs: usize, outputs: usize| DenseLayer {
         inputs,
         outputs,
-        weight: (0..inputs * outputs).map(|i| ((i * 37 % 11) as f32 - 5.0) * 0.02).collect(),
+        weight: (0..inputs * outputs)
+            .map(|i| ((i * 37 % 11) as f32 - 5.0) * 0.02)
+            .collect(),
         bias: (0..outputs).map(|i| i as f32 * 0.01).collect(),
     };
     IrlRewardNet {
@@ -190,7 +202,12 @@ fn reward_model_files_survive_mutation() {
     .save(&seed_path)
     .unwrap();
     let path = dir.join("model.json");
-    let t = target("irl-model", vec![fs::read(&seed_path).unwrap()], 800, "model.json");
+    let t = target(
+        "irl-model",
+        vec![fs::read(&seed_path).unwrap()],
+        800,
+        "model.json",
+    );
     let r = run(
         &t,
         move |b| {
@@ -200,7 +217,9 @@ fn reward_model_files_survive_mutation() {
             if r.is_finite() {
                 Ok(())
             } else {
-                Err(format!("model.json: a loaded model gave a non-finite reward {r}"))
+                Err(format!(
+                    "model.json: a loaded model gave a non-finite reward {r}"
+                ))
             }
         },
         is_json,

@@ -48,10 +48,10 @@ fn over_limit(size: usize) -> bool {
     // No allocation here: a fixed buffer and an unbuffered stderr.
     let mut buf = [0u8; 256];
     let mut cursor = std::io::Cursor::new(&mut buf[..]);
-    let _ = write!(
+    let _ = writeln!(
         cursor,
         "fuzzkit: target '{name}' case {case} asked for {size} bytes in one allocation \
-         (limit {limit}); reproduce with ENDONAV_FUZZ_ONLY={case}\n"
+         (limit {limit}); reproduce with ENDONAV_FUZZ_ONLY={case}"
     );
     let n = cursor.position() as usize;
     let _ = std::io::stderr().write_all(&buf[..n]);

@@ -101,9 +101,9 @@ fn case_rng(name: &str, case: u64) -> ChaCha8Rng {
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(0x5eed);
-    let h = name
-        .bytes()
-        .fold(0xcbf2_9ce4_8422_2325u64, |h, c| (h ^ c as u64).wrapping_mul(0x100_0000_01b3));
+    let h = name.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, c| {
+        (h ^ c as u64).wrapping_mul(0x100_0000_01b3)
+    });
     ChaCha8Rng::seed_from_u64(base ^ h ^ case.wrapping_mul(0x9e37_79b9_7f4a_7c15))
 }
 
@@ -164,7 +164,9 @@ where
             Err(_) => report.bad_seeds.push(format!("seed {i}: panicked")),
         }
     }
-    let only: Option<u64> = std::env::var("ENDONAV_FUZZ_ONLY").ok().and_then(|v| v.parse().ok());
+    let only: Option<u64> = std::env::var("ENDONAV_FUZZ_ONLY")
+        .ok()
+        .and_then(|v| v.parse().ok());
     let cases: Vec<u64> = match only {
         Some(c) => vec![c],
         None => (0..target.cases as u64).collect(),
@@ -176,9 +178,12 @@ where
         };
         (u64::MAX - i as u64, m)
     });
-    let generated = cases
-        .into_iter()
-        .map(|case| (case, mutant(&mut case_rng(target.name, case), &target.seeds)));
+    let generated = cases.into_iter().map(|case| {
+        (
+            case,
+            mutant(&mut case_rng(target.name, case), &target.seeds),
+        )
+    });
     let corpus_too = only.is_none();
     for (case, m) in replayed.filter(|_| corpus_too).chain(generated) {
         for op in &m.ops {
@@ -189,13 +194,17 @@ where
         }
         let fail = |what: String, bytes: &[u8]| {
             let _ = std::fs::create_dir_all(&target.failure_dir);
-            let input = target.failure_dir.join(format!("{}-{case}.bin", target.name));
+            let input = target
+                .failure_dir
+                .join(format!("{}-{case}.bin", target.name));
             let _ = std::fs::write(&input, bytes);
             Failure { case, what, input }
         };
         let keep = m.bytes.clone();
         if to_worker.send((case, m.bytes)).is_err() {
-            report.failures.push(fail("the worker thread died".into(), &keep));
+            report
+                .failures
+                .push(fail("the worker thread died".into(), &keep));
             break;
         }
         report.cases += 1;
@@ -230,14 +239,17 @@ where
                     Outcome::Ok => report.accepted += 1,
                     Outcome::Err(e) => {
                         report.rejected += 1;
-                        if !target.error_must_name.is_empty() && !e.contains(&target.error_must_name)
+                        if !target.error_must_name.is_empty()
+                            && !e.contains(&target.error_must_name)
                         {
                             report
                                 .failures
                                 .push(fail(format!("error does not name the file: {e}"), &keep));
                         }
                     }
-                    Outcome::Panic(msg) => report.failures.push(fail(format!("panic: {msg}"), &keep)),
+                    Outcome::Panic(msg) => {
+                        report.failures.push(fail(format!("panic: {msg}"), &keep))
+                    }
                 }
             }
         }
@@ -261,9 +273,20 @@ pub fn check(report: &Report, name: &str, report_dir: &std::path::Path) {
     print!("{text}");
     let _ = std::fs::create_dir_all(report_dir);
     let _ = std::fs::write(report_dir.join(format!("{name}.txt")), &text);
-    assert!(report.failures.is_empty(), "{name}: {} failures (above)", report.failures.len());
-    assert!(report.bad_seeds.is_empty(), "{name}: invalid seeds: {:?}", report.bad_seeds);
-    assert!(report.rejected > 0, "{name}: no mutant was rejected: is the reader reading?");
+    assert!(
+        report.failures.is_empty(),
+        "{name}: {} failures (above)",
+        report.failures.len()
+    );
+    assert!(
+        report.bad_seeds.is_empty(),
+        "{name}: invalid seeds: {:?}",
+        report.bad_seeds
+    );
+    assert!(
+        report.rejected > 0,
+        "{name}: no mutant was rejected: is the reader reading?"
+    );
     assert!(
         report.syntax_valid * 10 >= report.cases,
         "{name}: only {} of {} mutants passed the syntax layer",

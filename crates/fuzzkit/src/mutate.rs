@@ -154,7 +154,7 @@ fn pick<R: Rng>(rng: &mut R, ranges: &[(usize, usize)]) -> Option<(usize, usize)
 fn apply<R: Rng>(rng: &mut R, b: &mut Vec<u8>, other: &[u8]) -> Option<&'static str> {
     let op = rng.random_range(0..14u32);
     match op {
-        0 | 1 | 2 => {
+        0..=2 => {
             let t = pick(rng, &number_tokens(b))?;
             let w = NUMBER_SUBSTITUTES[rng.random_range(0..NUMBER_SUBSTITUTES.len())];
             replace(b, t, w.as_bytes());
@@ -174,7 +174,11 @@ fn apply<R: Rng>(rng: &mut R, b: &mut Vec<u8>, other: &[u8]) -> Option<&'static 
         5 => {
             let l = pick(rng, &line_ranges(b))?;
             let copy = b[l.0..l.1].to_vec();
-            let times = if rng.random_bool(0.8) { 1 } else { rng.random_range(2..200) };
+            let times = if rng.random_bool(0.8) {
+                1
+            } else {
+                rng.random_range(2..200)
+            };
             for _ in 0..times {
                 b.splice(l.1..l.1, copy.iter().copied());
             }
@@ -326,6 +330,9 @@ mod tests {
         let mut r = rand_chacha::ChaCha8Rng::seed_from_u64(3);
         let b: Vec<Vec<u8>> = (0..50).map(|_| mutant(&mut r, &seeds).bytes).collect();
         assert_eq!(a, b);
-        assert!(a.iter().any(|m| m != &seeds[0]), "the mutator changed nothing");
+        assert!(
+            a.iter().any(|m| m != &seeds[0]),
+            "the mutator changed nothing"
+        );
     }
 }

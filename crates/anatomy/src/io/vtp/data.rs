@@ -217,7 +217,9 @@ impl VtpFile {
                 return Err(err(
                     path,
                     loc,
-                    format!("compressed block {b} declares {want} bytes, more than the file can hold"),
+                    format!(
+                        "compressed block {b} declares {want} bytes, more than the file can hold"
+                    ),
                 ));
             }
             let mut dec = Vec::new();
