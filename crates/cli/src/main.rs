@@ -13,6 +13,7 @@ mod common;
 mod curve;
 mod demo;
 mod eval;
+mod irl;
 mod report;
 mod simulate;
 mod toy;
@@ -44,6 +45,10 @@ enum Command {
     /// Demonstrations: record with a controller, summarise a set.
     #[command(subcommand)]
     Demo(demo::DemoCmd),
+    /// Learned rewards (R2, R3, R5, R6): fit a reward network to demonstrations by
+    /// maximum-entropy IRL, and check what it learned.
+    #[command(subcommand)]
+    Irl(irl::IrlCmd),
     /// Benchmarks (figures for BENCHMARKS.md).
     #[command(subcommand)]
     Bench(BenchCmd),
@@ -67,6 +72,7 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Train(args) => train::run_train(args),
         Command::Eval(args) => eval::run(args),
         Command::Demo(cmd) => demo::run(cmd),
+        Command::Irl(cmd) => irl::run(cmd),
         Command::Bench(BenchCmd::Sim(cmd)) => bench::run(cmd),
         Command::Bench(BenchCmd::Learn(args)) => bench_learn::run_learn(args),
         Command::Bench(BenchCmd::Train(args)) => bench_learn::run_train(args),
