@@ -8,6 +8,7 @@ mod anatomy;
 mod bench;
 mod bench_draw;
 mod bench_env;
+mod bench_irl;
 mod bench_learn;
 mod common;
 mod curve;
@@ -63,6 +64,9 @@ enum BenchCmd {
     Learn(bench_learn::LearnArgs),
     /// End-to-end exploration steps per second while training (worker and learner busy).
     Train(bench_learn::TrainArgs),
+    /// The learned reward's costs: reward-network updates/s, reward queries/s, and the env
+    /// step with an R3 model against R1.
+    Irl(bench_irl::IrlArgs),
 }
 
 fn run(cli: Cli) -> anyhow::Result<ExitCode> {
@@ -76,6 +80,7 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Bench(BenchCmd::Sim(cmd)) => bench::run(cmd),
         Command::Bench(BenchCmd::Learn(args)) => bench_learn::run_learn(args),
         Command::Bench(BenchCmd::Train(args)) => bench_learn::run_train(args),
+        Command::Bench(BenchCmd::Irl(args)) => bench_irl::run(args),
     }
 }
 
