@@ -8,6 +8,7 @@ mod anatomy;
 mod bench;
 mod bench_draw;
 mod bench_env;
+mod bench_irl;
 mod bench_learn;
 mod bench_soak;
 mod common;
@@ -16,6 +17,7 @@ mod demo;
 mod eval;
 mod experiment;
 mod experiment_fig;
+mod irl;
 mod report;
 mod simulate;
 mod toy;
@@ -51,6 +53,10 @@ enum Command {
     /// Demonstrations: record with a controller, summarise a set.
     #[command(subcommand)]
     Demo(demo::DemoCmd),
+    /// Learned rewards (R2, R3, R5, R6): fit a reward network to demonstrations by
+    /// maximum-entropy IRL, and check what it learned.
+    #[command(subcommand)]
+    Irl(irl::IrlCmd),
     /// Benchmarks (figures for BENCHMARKS.md).
     #[command(subcommand)]
     Bench(BenchCmd),
@@ -65,6 +71,9 @@ enum BenchCmd {
     Learn(bench_learn::LearnArgs),
     /// End-to-end exploration steps per second while training (worker and learner busy).
     Train(bench_learn::TrainArgs),
+    /// The learned reward's costs: reward-network updates/s, reward queries/s, and the env
+    /// step with an R3 model against R1.
+    Irl(bench_irl::IrlArgs),
 }
 
 fn run(cli: Cli) -> anyhow::Result<ExitCode> {
@@ -75,9 +84,11 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Eval(args) => eval::run(args),
         Command::Experiment(cmd) => experiment::run(cmd),
         Command::Demo(cmd) => demo::run(cmd),
+        Command::Irl(cmd) => irl::run(cmd),
         Command::Bench(BenchCmd::Sim(cmd)) => bench::run(cmd),
         Command::Bench(BenchCmd::Learn(args)) => bench_learn::run_learn(args),
         Command::Bench(BenchCmd::Train(args)) => bench_learn::run_train(args),
+        Command::Bench(BenchCmd::Irl(args)) => bench_irl::run(args),
     }
 }
 
