@@ -103,7 +103,11 @@ fn one_episode(
         p.physics.friction
     );
     let mut e = make_env(&p, set).with_context(|| what.clone())?;
-    let mut ctrl = make_controller(if k.is_multiple_of(2) { "random" } else { "expert" })?;
+    let mut ctrl = make_controller(if k.is_multiple_of(2) {
+        "random"
+    } else {
+        "expert"
+    })?;
     ctrl.reset(rng.random());
     e.reset(Some(rng.random())).with_context(|| what.clone())?;
     let case = &e.case_data().context("no case after reset")?.case;
