@@ -62,5 +62,3 @@ pub use render::{render_case, Projection, RenderOptions};
 pub use tree::{
     Artery, Branch, BranchEnd, BranchId, IcaSegment, Joint, Label, SegmentMark, Side, VesselTree,
 };
-// Re-exports of augment, builtin, generate, io, morphometry, paths, render and the lumen
-// indexes are added by the modules' owners below.

@@ -237,9 +237,29 @@ pub fn read_demonstrations(dir: impl AsRef<Path>) -> Result<Demonstrations> {
         ));
     }
     let mut episodes = Vec::with_capacity(manifest.episodes.len());
-    for meta in &manifest.episodes {
+    for (k, meta) in manifest.episodes.iter().enumerate() {
+        // An episode file is a plain name inside the set's folder: a manifest must not make
+        // the reader open files elsewhere (`../x`, `/etc/x`) (found by fuzz_readers:
+        // demo-manifest). Errors about it name the manifest and the entry.
+        let field = format!("episodes[{k}].file");
+        let plain = Path::new(&meta.file)
+            .file_name()
+            .is_some_and(|f| f == meta.file.as_str());
+        if !plain {
+            return Err(EnvError::format(
+                &mpath,
+                field,
+                format!("'{}' is not a file name in this folder", meta.file),
+            ));
+        }
         let path = dir.join(&meta.file);
-        let f = fs::File::open(&path).map_err(|e| EnvError::io(&path, e))?;
+        let f = fs::File::open(&path).map_err(|e| {
+            EnvError::format(
+                &mpath,
+                &field,
+                format!("cannot open {}: {e}", path.display()),
+            )
+        })?;
         let mut steps = Vec::new();
         for (i, line) in BufReader::new(f).lines().enumerate() {
             let line = line.map_err(|e| EnvError::io(&path, e))?;

@@ -226,3 +226,27 @@ fn reward_model_files_survive_mutation() {
     );
     check(&r, "irl-model");
 }
+
+/// Found by the fuzzer (demo-manifest): a manifest whose episode `file` was another name
+/// (`vasc99`, or `../x`) made the reader open it anywhere, and the error named only that
+/// path, not the manifest entry that pointed there.
+#[test]
+fn demo_regression_episode_file_must_be_a_name_in_the_folder() {
+    let dir = scratch("demo-traversal");
+    demo_seed(&dir);
+    let m = dir.join("manifest.json");
+    let text = fs::read_to_string(&m).unwrap();
+    for (bad, want) in [
+        ("../episode_0000.jsonl", "not a file name in this folder"),
+        ("/etc/hostname", "not a file name in this folder"),
+        ("vasc99", "cannot open"),
+    ] {
+        fs::write(&m, text.replacen("episode_0000.jsonl", bad, 1)).unwrap();
+        let e = read_demonstrations(&dir).unwrap_err().to_string();
+        assert!(
+            e.contains("manifest.json") && e.contains("episodes[0].file"),
+            "{e}"
+        );
+        assert!(e.contains(want), "{e}");
+    }
+}

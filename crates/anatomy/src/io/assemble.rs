@@ -22,6 +22,11 @@
 //!    reversed so that they start at their joint where that is unambiguous; 7. **merge**
 //!    a labelled branch with its single same-labelled continuation (an ICA split into two
 //!    pieces becomes one ICA again); 8. **order** the branches from the ICA outward.
+//!
+//! Why one file (≈ 960 lines without tests, over the workspace's ~700): the eight stages
+//! share the private working types `Piece` and `J` and mutate them in sequence; split into
+//! modules they would need those types and their invariants made crate-visible, and the
+//! order of the stages, which is the algorithm, would no longer read top to bottom.
 
 use std::collections::VecDeque;
 use std::path::PathBuf;
