@@ -77,6 +77,16 @@ pub fn episode_seed(seed: u64, case_name: &str, k: usize) -> u64 {
     derive_seed(derive_seed(seed, name), k as u64)
 }
 
+/// Case `case_index` of `cases`, or an error naming the index and the number of cases.
+fn case_at(cases: &CaseSet, case_index: usize) -> Result<&crate::CaseData> {
+    cases.get(case_index).ok_or_else(|| {
+        EnvError::param(
+            "case_index",
+            format!("{case_index} is beyond the {} cases", cases.len()),
+        )
+    })
+}
+
 /// Episode `k` of case `case_index` drawn from `seed` (normally [`episode_seed`]): sides
 /// alternate, targets cycle, rotations come from `seed` (see the module doc).
 pub fn episode_spec(
@@ -86,15 +96,7 @@ pub fn episode_spec(
     k: usize,
     seed: u64,
 ) -> Result<EpisodeSpec> {
-    let case = &cases
-        .get(case_index)
-        .ok_or_else(|| {
-            EnvError::param(
-                "case_index",
-                format!("{case_index} is beyond the {} cases", cases.len()),
-            )
-        })?
-        .case;
+    let case = &case_at(cases, case_index)?.case;
     let sides: Vec<_> = params
         .sides
         .iter()
@@ -144,16 +146,7 @@ pub fn scheduled_episode(
     case_index: usize,
     k: usize,
 ) -> Result<ScheduledEpisode> {
-    let name = &cases
-        .get(case_index)
-        .ok_or_else(|| {
-            EnvError::param(
-                "case_index",
-                format!("{case_index} is beyond the {} cases", cases.len()),
-            )
-        })?
-        .case
-        .name;
+    let name = &case_at(cases, case_index)?.case.name;
     let ep_seed = episode_seed(seed, name, k);
     Ok(ScheduledEpisode {
         case_index,
