@@ -5,54 +5,29 @@
 //! that names the file. `ENDONAV_FUZZ_CASES=N` runs N cases per target (scripts/fuzz.sh).
 
 use std::fs;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::time::Duration;
 
 use agent::irl::IrlConfig;
 use agent::{load_policy, save_policy, Learner, SacConfig};
-use fuzzkit::{cases_from_env, run, Report, Target};
-
-fn check(report: &Report, name: &str) {
-    fuzzkit::check(
-        report,
-        name,
-        &Path::new(env!("CARGO_TARGET_TMPDIR")).join("fuzz-report"),
-    );
-}
+use fuzzkit::{run, Target};
 
 #[global_allocator]
 static ALLOC: fuzzkit::CountingAlloc = fuzzkit::CountingAlloc;
 
-fn scratch(name: &str) -> PathBuf {
-    let d = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("fuzz-agent-{name}"));
-    let _ = fs::remove_dir_all(&d);
-    fs::create_dir_all(&d).unwrap();
-    d
-}
+const SUITE: fuzzkit::Suite = fuzzkit::Suite {
+    crate_name: "agent",
+    manifest_dir: env!("CARGO_MANIFEST_DIR"),
+    tmp_dir: env!("CARGO_TARGET_TMPDIR"),
+};
 
 fn target(name: &'static str, seeds: Vec<Vec<u8>>, cases: usize, file: &str) -> Target {
-    Target {
-        name,
-        seeds,
-        corpus: fuzzkit::corpus(
-            &Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/fuzz"),
-            name,
-        ),
-        cases: cases_from_env(cases),
-        time_limit: Duration::from_secs(20),
-        memory_limit_bytes: 512 << 20,
-        error_must_name: file.into(),
-        failure_dir: Path::new(env!("CARGO_TARGET_TMPDIR")).join("fuzz-failures"),
-    }
-}
-
-fn is_toml(b: &[u8]) -> bool {
-    std::str::from_utf8(b).is_ok_and(|s| s.parse::<toml::Table>().is_ok())
+    SUITE.target(name, seeds, cases, file, Duration::from_secs(20))
 }
 
 #[test]
 fn learner_toml_survives_mutation() {
-    let path = scratch("sac").join("learner.toml");
+    let path = SUITE.scratch("sac").join("learner.toml");
     let seeds = vec![
         SacConfig::default().to_toml().into_bytes(),
         fs::read(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/quick.toml")).unwrap(),
@@ -66,14 +41,14 @@ fn learner_toml_survives_mutation() {
                 .map(drop)
                 .map_err(|e| e.to_string())
         },
-        is_toml,
+        fuzzkit::is_toml,
     );
-    check(&r, "learner-toml");
+    SUITE.check(&r, "learner-toml");
 }
 
 #[test]
 fn irl_toml_survives_mutation() {
-    let path = scratch("irl").join("irl.toml");
+    let path = SUITE.scratch("irl").join("irl.toml");
     let seed = toml::to_string(&IrlConfig::default()).unwrap().into_bytes();
     let t = target("irl-toml", vec![seed], 1000, "irl.toml");
     let r = run(
@@ -84,14 +59,14 @@ fn irl_toml_survives_mutation() {
                 .map(drop)
                 .map_err(|e| e.to_string())
         },
-        is_toml,
+        fuzzkit::is_toml,
     );
-    check(&r, "irl-toml");
+    SUITE.check(&r, "irl-toml");
 }
 
 #[test]
 fn policy_checkpoints_survive_mutation() {
-    let dir = scratch("ckpt-seed");
+    let dir = SUITE.scratch("ckpt-seed");
     let config = SacConfig {
         hidden: vec![16, 16],
         lstm_units: 8,
@@ -101,7 +76,7 @@ fn policy_checkpoints_survive_mutation() {
     save_policy(&dir, &config, &learner.actor, 123, &env::summarise(&[])).unwrap();
     let seed = fs::read(dir.join("checkpoint.bin")).unwrap();
     assert!(load_policy(&dir).is_ok());
-    let input = scratch("ckpt");
+    let input = SUITE.scratch("ckpt");
     let file = input.join("checkpoint.bin");
     // The file ends with a CRC-32 of the rest, which refuses every mutant; to reach the
     // section parser and the readers of the sections behind it, 7 cases in 8 are re-sealed
@@ -121,5 +96,5 @@ fn policy_checkpoints_survive_mutation() {
         // A checkpoint "parses" when its magic and section table are intact: count those.
         |b: &[u8]| b.starts_with(b"ENCKPT02"),
     );
-    check(&r, "checkpoint");
+    SUITE.check(&r, "checkpoint");
 }

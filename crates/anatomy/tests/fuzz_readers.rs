@@ -6,7 +6,7 @@
 //! `--nocapture`); `ENDONAV_FUZZ_CASES=N` runs N cases per target (scripts/fuzz.sh).
 
 use std::fs;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::Arc;
 use std::time::Duration;
 
@@ -15,25 +15,10 @@ use anatomy::{
     read_vtp_centerlines, write_obj, write_slicer_curve, write_stl, write_tree_csv,
     write_vtp_centerlines, Case, ImportSpec, TriMesh,
 };
-use fuzzkit::{cases_from_env, run, Report, Target};
-
-fn check(report: &Report, name: &str) {
-    fuzzkit::check(
-        report,
-        name,
-        &Path::new(env!("CARGO_TARGET_TMPDIR")).join("fuzz-report"),
-    );
-}
+use fuzzkit::{run, Target};
 
 #[global_allocator]
 static ALLOC: fuzzkit::CountingAlloc = fuzzkit::CountingAlloc;
-
-fn scratch(name: &str) -> PathBuf {
-    let d = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("fuzz-anatomy-{name}"));
-    let _ = fs::remove_dir_all(&d);
-    fs::create_dir_all(&d).unwrap();
-    d
-}
 
 fn data(name: &str) -> Vec<u8> {
     fs::read(
@@ -44,28 +29,20 @@ fn data(name: &str) -> Vec<u8> {
     .unwrap()
 }
 
+const SUITE: fuzzkit::Suite = fuzzkit::Suite {
+    crate_name: "anatomy",
+    manifest_dir: env!("CARGO_MANIFEST_DIR"),
+    tmp_dir: env!("CARGO_TARGET_TMPDIR"),
+};
+
 fn target(name: &'static str, seeds: Vec<Vec<u8>>, cases: usize, file: &Path) -> Target {
-    Target {
+    SUITE.target(
         name,
         seeds,
-        corpus: fuzzkit::corpus(
-            &Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/fuzz"),
-            name,
-        ),
-        cases: cases_from_env(cases),
-        time_limit: Duration::from_secs(10),
-        memory_limit_bytes: 512 << 20,
-        error_must_name: file.file_name().unwrap().to_string_lossy().into_owned(),
-        failure_dir: Path::new(env!("CARGO_TARGET_TMPDIR")).join("fuzz-failures"),
-    }
-}
-
-fn is_json(b: &[u8]) -> bool {
-    serde_json::from_slice::<serde_json::Value>(b).is_ok()
-}
-
-fn is_toml(b: &[u8]) -> bool {
-    std::str::from_utf8(b).is_ok_and(|s| s.parse::<toml::Table>().is_ok())
+        cases,
+        &file.file_name().unwrap().to_string_lossy(),
+        Duration::from_secs(10),
+    )
 }
 
 /// UTF-8 whose lines all have the first line's number of commas (a CSV that parses).
@@ -119,7 +96,7 @@ fn vasc01() -> Case {
 /// The first few curves of vasc01, as written by our own writers.
 fn curves() -> Vec<anatomy::Curve> {
     let case = vasc01();
-    let dir = scratch("seed-curves");
+    let dir = SUITE.scratch("seed-curves");
     let p = dir.join("tree.csv");
     write_tree_csv(&p, &case.tree).unwrap();
     read_csv_curve(&p).unwrap()
@@ -151,7 +128,7 @@ fn octahedron() -> TriMesh {
 
 #[test]
 fn slicer_markups_survive_mutation() {
-    let dir = scratch("slicer");
+    let dir = SUITE.scratch("slicer");
     let seed = dir.join("seed.mrk.json");
     let cs = curves();
     write_slicer_curve(&seed, &cs[..2]).unwrap();
@@ -165,9 +142,9 @@ fn slicer_markups_survive_mutation() {
                 .map(drop)
                 .map_err(|e| e.to_string())
         },
-        is_json,
+        fuzzkit::is_json,
     );
-    check(&r, "slicer");
+    SUITE.check(&r, "slicer");
 }
 
 fn vtp_target(dir: &Path) -> Target {
@@ -188,7 +165,7 @@ fn vtp_target(dir: &Path) -> Target {
 
 #[test]
 fn vtp_centerlines_survive_mutation() {
-    let dir = scratch("vtp");
+    let dir = SUITE.scratch("vtp");
     let path = dir.join("input.vtp");
     let t = vtp_target(&dir);
     let r = run(
@@ -201,12 +178,12 @@ fn vtp_centerlines_survive_mutation() {
         },
         is_xml,
     );
-    check(&r, "vtp");
+    SUITE.check(&r, "vtp");
 }
 
 #[test]
 fn csv_curves_survive_mutation() {
-    let dir = scratch("csv");
+    let dir = SUITE.scratch("csv");
     let seed = dir.join("seed.csv");
     anatomy::write_csv_curves(&seed, &curves()[..2]).unwrap();
     let path = dir.join("input.csv");
@@ -219,12 +196,12 @@ fn csv_curves_survive_mutation() {
         },
         is_csv,
     );
-    check(&r, "csv");
+    SUITE.check(&r, "csv");
 }
 
 #[test]
 fn meshes_survive_mutation() {
-    let dir = scratch("mesh");
+    let dir = SUITE.scratch("mesh");
     let (obj, stl) = (dir.join("seed.obj"), dir.join("seed.stl"));
     write_obj(&obj, &octahedron()).unwrap();
     write_stl(&stl, &octahedron()).unwrap();
@@ -256,13 +233,13 @@ fn meshes_survive_mutation() {
                 }
             },
         );
-        check(&r, name);
+        SUITE.check(&r, name);
     }
 }
 
 #[test]
 fn case_json_survives_mutation() {
-    let dir = scratch("case");
+    let dir = SUITE.scratch("case");
     let path = dir.join("input.json");
     let seed = vasc01().to_json().into_bytes();
     let origin = path.clone();
@@ -275,9 +252,9 @@ fn case_json_survives_mutation() {
                 .map(drop)
                 .map_err(|e| e.to_string())
         },
-        is_json,
+        fuzzkit::is_json,
     );
-    check(&r, "case-json");
+    SUITE.check(&r, "case-json");
 }
 
 /// A side file using every kind of key, with points taken from vasc01's own curves (a
@@ -331,7 +308,7 @@ point_mm = {m1}
 
 #[test]
 fn import_side_file_survives_mutation() {
-    let dir = scratch("spec");
+    let dir = SUITE.scratch("spec");
     let path = dir.join("case.toml");
     let cs = Arc::new(curves());
     let seed = side_file(&cs).into_bytes();
@@ -345,15 +322,15 @@ fn import_side_file_survives_mutation() {
                 .map(drop)
                 .map_err(|e| e.to_string())
         },
-        is_toml,
+        fuzzkit::is_toml,
     );
-    check(&r, "import-spec");
+    SUITE.check(&r, "import-spec");
 }
 
 #[test]
 fn folder_import_survives_mutated_curves() {
     // The whole pipeline: a mutated CSV of vasc01's centerlines read and assembled.
-    let dir = scratch("import");
+    let dir = SUITE.scratch("import");
     let seed = dir.join("seed.csv");
     write_tree_csv(&seed, &vasc01().tree).unwrap();
     let folder = dir.join("case");
@@ -404,7 +381,7 @@ fn save_vtp_case() {
     else {
         return;
     };
-    let t = vtp_target(&scratch("vtp-save"));
+    let t = vtp_target(&SUITE.scratch("vtp-save"));
     let out = t.failure_dir.join(format!("vtp-{case}.vtp"));
     fs::create_dir_all(&t.failure_dir).unwrap();
     fs::write(&out, fuzzkit::input(&t, case)).unwrap();
@@ -421,7 +398,7 @@ fn vtp_regression_zlib_block_declaring_1gib_is_refused() {
     assert!(e.contains("vtp_zlib_block_declares_1gib.vtp"), "{e}");
     // Also under the harness's 512 MiB allocation cap (a refused request aborts the test).
     let path = file.clone();
-    let mut t2 = vtp_target(&scratch("vtp-regression"));
+    let mut t2 = vtp_target(&SUITE.scratch("vtp-regression"));
     t2.cases = 0;
     t2.error_must_name.clear();
     let r2 = run(

@@ -5,7 +5,7 @@
 //! `ENDONAV_FUZZ_CASES=N` runs N cases per target (scripts/fuzz.sh).
 
 use std::fs;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::Arc;
 use std::time::Duration;
 
@@ -13,48 +13,19 @@ use env::{
     evaluation::make_env, read_demonstrations, run_episode, CaseSet, DemoWriter, DenseLayer,
     EnvParams, IrlRewardNet, PushOnly, RandomController, IRL_MODEL_FORMAT, IRL_MODEL_VERSION,
 };
-use fuzzkit::{cases_from_env, run, Report, Target};
-
-fn check(report: &Report, name: &str) {
-    fuzzkit::check(
-        report,
-        name,
-        &Path::new(env!("CARGO_TARGET_TMPDIR")).join("fuzz-report"),
-    );
-}
+use fuzzkit::{run, Target};
 
 #[global_allocator]
 static ALLOC: fuzzkit::CountingAlloc = fuzzkit::CountingAlloc;
 
-fn scratch(name: &str) -> PathBuf {
-    let d = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("fuzz-env-{name}"));
-    let _ = fs::remove_dir_all(&d);
-    fs::create_dir_all(&d).unwrap();
-    d
-}
+const SUITE: fuzzkit::Suite = fuzzkit::Suite {
+    crate_name: "env",
+    manifest_dir: env!("CARGO_MANIFEST_DIR"),
+    tmp_dir: env!("CARGO_TARGET_TMPDIR"),
+};
 
 fn target(name: &'static str, seeds: Vec<Vec<u8>>, cases: usize, names: &str) -> Target {
-    Target {
-        name,
-        seeds,
-        corpus: fuzzkit::corpus(
-            &Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/fuzz"),
-            name,
-        ),
-        cases: cases_from_env(cases),
-        time_limit: Duration::from_secs(20),
-        memory_limit_bytes: 512 << 20,
-        error_must_name: names.into(),
-        failure_dir: Path::new(env!("CARGO_TARGET_TMPDIR")).join("fuzz-failures"),
-    }
-}
-
-fn is_json(b: &[u8]) -> bool {
-    serde_json::from_slice::<serde_json::Value>(b).is_ok()
-}
-
-fn is_toml(b: &[u8]) -> bool {
-    std::str::from_utf8(b).is_ok_and(|s| s.parse::<toml::Table>().is_ok())
+    SUITE.target(name, seeds, cases, names, Duration::from_secs(20))
 }
 
 /// A task file with every table a user writes: env keys and a `[physics]` table.
@@ -101,11 +72,11 @@ fn task_toml_survives_mutation() {
             }
             Ok(())
         },
-        is_toml,
+        fuzzkit::is_toml,
     );
     stepped += steps.load(std::sync::atomic::Ordering::Relaxed);
     println!("task-toml: {stepped} valid mutants built and stepped");
-    check(&r, "task-toml");
+    SUITE.check(&r, "task-toml");
 }
 
 /// A small demonstration set: one push-only and one random episode on vasc01.
@@ -126,7 +97,7 @@ fn demo_seed(dir: &Path) {
 
 #[test]
 fn demonstrations_survive_mutation() {
-    let seed_dir = scratch("demo-seed");
+    let seed_dir = SUITE.scratch("demo-seed");
     demo_seed(&seed_dir);
     assert!(read_demonstrations(&seed_dir).is_ok());
     let manifest = fs::read(seed_dir.join("manifest.json")).unwrap();
@@ -135,7 +106,7 @@ fn demonstrations_survive_mutation() {
         ("demo-manifest", "manifest.json", manifest),
         ("demo-episode", "episode_0000.jsonl", episode),
     ] {
-        let dir = scratch(name);
+        let dir = SUITE.scratch(name);
         for f in ["manifest.json", "episode_0000.jsonl", "episode_0001.jsonl"] {
             fs::copy(seed_dir.join(f), dir.join(f)).unwrap();
         }
@@ -167,17 +138,17 @@ fn demonstrations_survive_mutation() {
                             .all(|l| serde_json::from_str::<serde_json::Value>(l).is_ok())
                     })
                 } else {
-                    is_json(b)
+                    fuzzkit::is_json(b)
                 }
             },
         );
-        check(&r, name);
+        SUITE.check(&r, name);
     }
 }
 
 #[test]
 fn reward_model_files_survive_mutation() {
-    let dir = scratch("irl-model");
+    let dir = SUITE.scratch("irl-model");
     let seed_path = dir.join("seed.json");
     let dense = |inputs: usize, outputs: usize| DenseLayer {
         inputs,
@@ -222,9 +193,9 @@ fn reward_model_files_survive_mutation() {
                 ))
             }
         },
-        is_json,
+        fuzzkit::is_json,
     );
-    check(&r, "irl-model");
+    SUITE.check(&r, "irl-model");
 }
 
 /// Found by the fuzzer (demo-manifest): a manifest whose episode `file` was another name
@@ -232,7 +203,7 @@ fn reward_model_files_survive_mutation() {
 /// path, not the manifest entry that pointed there.
 #[test]
 fn demo_regression_episode_file_must_be_a_name_in_the_folder() {
-    let dir = scratch("demo-traversal");
+    let dir = SUITE.scratch("demo-traversal");
     demo_seed(&dir);
     let m = dir.join("manifest.json");
     let text = fs::read_to_string(&m).unwrap();

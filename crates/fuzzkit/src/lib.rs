@@ -22,7 +22,9 @@
 mod alloc;
 mod harness;
 mod mutate;
+mod suite;
 
 pub use alloc::CountingAlloc;
 pub use harness::{cases_from_env, check, corpus, input, run, Failure, Report, Target};
 pub use mutate::{mutant, Mutant};
+pub use suite::{is_json, is_toml, Suite};
