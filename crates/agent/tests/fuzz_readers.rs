@@ -1,5 +1,6 @@
 //! Fuzzing the learner's readers with structure-aware mutants of valid files (fuzzkit): the
-//! SAC learner TOML, the IRL trainer TOML and policy checkpoints (`checkpoint.bin`, whose
+//! SAC learner TOML, the IRL trainer TOML, experiment specs (`experiments/*.toml`, with the
+//! learner preset they name) and policy checkpoints (`checkpoint.bin`, whose
 //! sections hold the config, an info JSON and the weights). Properties per input: no panic,
 //! bounded time, bounded heap (a checkpoint's declared sizes must not be trusted), an error
 //! that names the file. `ENDONAV_FUZZ_CASES=N` runs N cases per target (scripts/fuzz.sh).
@@ -8,6 +9,7 @@ use std::fs;
 use std::path::Path;
 use std::time::Duration;
 
+use agent::experiment::ExperimentSpec;
 use agent::irl::IrlConfig;
 use agent::{load_policy, save_policy, Learner, SacConfig};
 use fuzzkit::{run, Target};
@@ -62,6 +64,47 @@ fn irl_toml_survives_mutation() {
         fuzzkit::is_toml,
     );
     SUITE.check(&r, "irl-toml");
+}
+
+/// Experiment specs: the committed CPU-scale specs as seeds (the paper-scale ones need the
+/// `gpu` feature), read from a scratch copy of the
+/// repository layout (`experiments/spec.toml` beside `configs/`) so that the learner preset
+/// they name resolves as it does for a user.
+#[test]
+fn experiment_specs_survive_mutation() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let scratch = SUITE.scratch("experiment");
+    fs::create_dir_all(scratch.join("experiments")).unwrap();
+    fs::create_dir_all(scratch.join("configs")).unwrap();
+    for preset in ["cpu.toml", "quick.toml"] {
+        fs::copy(
+            root.join("configs").join(preset),
+            scratch.join("configs").join(preset),
+        )
+        .unwrap();
+    }
+    let mut seeds = Vec::new();
+    for name in ["exp1-cpu.toml", "exp2-cpu.toml"] {
+        let bytes = fs::read(root.join("experiments").join(name)).unwrap();
+        let text = std::str::from_utf8(&bytes).unwrap();
+        let origin = scratch.join("experiments").join(name);
+        ExperimentSpec::from_toml_str(text, &origin)
+            .unwrap_or_else(|e| panic!("seed {name} must be a valid spec: {e}"));
+        seeds.push(bytes);
+    }
+    let path = scratch.join("experiments").join("spec.toml");
+    let t = target("experiment-spec", seeds, 1000, "spec.toml");
+    let r = run(
+        &t,
+        move |b| {
+            let text = std::str::from_utf8(b).map_err(|e| format!("spec.toml: {e}"))?;
+            ExperimentSpec::from_toml_str(text, &path)
+                .map(drop)
+                .map_err(|e| e.to_string())
+        },
+        fuzzkit::is_toml,
+    );
+    SUITE.check(&r, "experiment-spec");
 }
 
 #[test]
