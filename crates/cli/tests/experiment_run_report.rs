@@ -192,3 +192,71 @@ fn tiny_grid_runs_resumes_without_retraining_and_reports() {
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// Drops the third column (`wall_s`, the only clock reading) of each CSV row.
+fn without_wall_clock(csv: &str) -> Vec<String> {
+    csv.lines()
+        .map(|l| {
+            let mut cells: Vec<&str> = l.split(',').collect();
+            if cells.len() > 2 {
+                cells.remove(2);
+            }
+            cells.join(",")
+        })
+        .collect()
+}
+
+/// Same spec, same seeds, two output folders: every run's evaluations and training log are
+/// identical apart from wall-clock time, and so are the report's result tables.
+#[test]
+fn the_same_spec_gives_the_same_grid() {
+    let dir = std::env::temp_dir().join(format!("endonav-exp-determinism-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let spec = dir.join("tiny.toml");
+    std::fs::write(
+        &spec,
+        SPEC.replace("rewards = [\"r1\", \"r4\"]", "rewards = [\"r4\"]"),
+    )
+    .unwrap();
+    let mut logs = Vec::new();
+    let mut tables = Vec::new();
+    for name in ["a", "b"] {
+        let out = dir.join(name);
+        assert_success(&run_grid(&spec, &out, false));
+        let run = out.join("runs/r4-seed0");
+        logs.push((
+            without_wall_clock(&read(run.join("metrics.csv"))),
+            without_wall_clock(&read(run.join("progress.csv"))),
+        ));
+        let rep = endonav()
+            .args(["experiment", "report"])
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert_success(&rep);
+        let md = read(out.join("REPORT.md"));
+        let rows: Vec<String> = md
+            .lines()
+            .filter(|l| l.starts_with("| R4 |") || l.starts_with("| push |"))
+            .map(str::to_owned)
+            .collect();
+        assert!(!rows.is_empty(), "no result rows:\n{md}");
+        tables.push(rows);
+    }
+    assert_eq!(
+        logs[0].0.len(),
+        3,
+        "two evaluations expected: {:?}",
+        logs[0].0
+    );
+    assert_eq!(
+        logs[0], logs[1],
+        "the same spec must give the same training"
+    );
+    assert_eq!(
+        tables[0], tables[1],
+        "the same spec must give the same report"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
