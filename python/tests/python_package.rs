@@ -2,7 +2,7 @@
 //!
 //! Why from a Rust test: the README's one test command (which CI runs) then covers the
 //! wheel too. This test does what a user on a fresh machine does: creates a virtual
-//! environment, installs maturin, gymnasium, numpy and pytest into it from PyPI, builds
+//! environment, installs maturin, gymnasium, numpy, pytest and ray into it from PyPI, builds
 //! the wheel with maturin from this repository, installs it, and runs `pytest
 //! python/tests` against the installed package (from outside the source tree, so the
 //! installed wheel is what is imported).
@@ -24,6 +24,8 @@ const REQUIREMENTS: &[&str] = &[
     "gymnasium>=1.0",
     "numpy>=1.21",
     "pytest>=7",
+    // python -m endonav.ray (the experiment grid on Ray) and its test; about 50 s to install.
+    "ray>=2.9,<3",
 ];
 
 fn run(cmd: &mut Command, what: &str) -> Result<String, String> {
@@ -77,7 +79,7 @@ fn python_package_builds_and_passes_pytest() -> Result<(), String> {
     let t0 = Instant::now();
 
     // 1. The virtual environment with the build and test tools.
-    let check = ["-c", "import maturin, gymnasium, numpy, pytest"];
+    let check = ["-c", "import maturin, gymnasium, numpy, pytest, ray"];
     if !(py.exists()
         && Command::new(&py)
             .args(check)
@@ -138,10 +140,26 @@ fn python_package_builds_and_passes_pytest() -> Result<(), String> {
     )?;
     let t_build = t0.elapsed().as_secs_f64();
 
-    // 3. pytest, from outside the source tree.
+    // 3. pytest, from outside the source tree. The Ray test drives the workspace's
+    // `endonav` binary (built by the same `cargo test --workspace --release`).
+    let endonav = tmp
+        .parent()
+        .map(|t| {
+            t.join("release")
+                .join(format!("endonav{}", std::env::consts::EXE_SUFFIX))
+        })
+        .filter(|p| p.exists())
+        .ok_or_else(|| {
+            format!(
+                "no endonav binary beside {}: build it first (cargo build --release, or the \
+                 README's `cargo test --workspace --release`, which builds it)",
+                tmp.display()
+            )
+        })?;
     let out = run(
         Command::new(&py)
             .current_dir(tmp)
+            .env("ENDONAV_BIN", &endonav)
             .args(["-m", "pytest", "-q", "-p", "no:cacheprovider"])
             .arg(crate_dir.join("tests")),
         "pytest python/tests",

@@ -34,6 +34,9 @@ endonav experiment run experiments/exp1-cpu.toml --out runs/exp1\n  \
 endonav experiment run experiments/exp1-cpu.toml --out runs/exp1 --resume\n  \
 endonav experiment report runs/exp1")]
     Run(RunArgs),
+    /// Create (or check) the experiment folder of a spec and list its runs with their status,
+    /// without training: what a cluster driver (`python -m endonav.ray run`) schedules from.
+    Plan(PlanArgs),
     /// Evaluate the finished runs' best models and the baselines on the same episodes and
     /// write DIR/REPORT.md and DIR/fig_success.png.
     Report(ReportArgs),
@@ -51,6 +54,26 @@ pub struct RunArgs {
     /// resumes from its checkpoint (same numbers as an uninterrupted run), the rest start.
     #[arg(long)]
     pub resume: bool,
+    /// Run only these runs of the grid (comma-separated names such as `r1-seed0,r4-seed1`;
+    /// `experiment plan` lists them): one cluster trial per run. Each run folder has one
+    /// writer at a time (`runs/<name>.lock`; a run held by a live process is refused with
+    /// exit status 75).
+    #[arg(long, value_delimiter = ',')]
+    pub only: Vec<String>,
+}
+
+/// Arguments of `endonav experiment plan`.
+#[derive(clap::Args, Debug)]
+pub struct PlanArgs {
+    /// The experiment spec (TOML; see experiments/ and docs/experiments.md).
+    pub spec: PathBuf,
+    /// Experiment folder: created if absent, else its spec.toml must match the spec.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Print the runs as JSON (`{"dir": ..., "runs": [{"name", "reward", "seed", "status",
+    /// "dir"}]}`; status is `new`, `restart`, `resume` or `finished`).
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// Arguments of `endonav experiment report`.
@@ -64,6 +87,7 @@ pub struct ReportArgs {
 pub fn run(cmd: ExperimentCmd) -> Result<ExitCode> {
     match cmd {
         ExperimentCmd::Run(args) => run_grid(&args),
+        ExperimentCmd::Plan(args) => plan(&args),
         ExperimentCmd::Report(args) => report(&args.dir),
     }
 }
@@ -78,9 +102,11 @@ fn run_grid(args: &RunArgs) -> Result<ExitCode> {
         ExperimentDir::create(&args.out, &spec)?
     };
     let stop = stop_on_ctrl_c()?;
-    let runs = spec.runs();
+    let runs = selected_runs(&spec, &args.only)?;
     for (i, &id) in runs.iter().enumerate() {
         let dir = x.run_dir(id);
+        // One writer per run folder; the status is read under the lock.
+        let _lock = crate::run_lock::RunLock::acquire(&dir)?;
         let status = x.status(id);
         let head = format!("[{}/{}] {}", i + 1, runs.len(), id.name());
         let outcome = match status {
@@ -126,10 +152,77 @@ fn run_grid(args: &RunArgs) -> Result<ExitCode> {
         x.mark_finished(id, &finished_of(&dir.join("metrics.csv"))?)?;
     }
     eprintln!(
-        "all {} runs finished; report with: endonav experiment report {}",
+        "{} {} runs finished; report with: endonav experiment report {}",
+        if args.only.is_empty() { "all" } else { "the" },
         runs.len(),
         args.out.display()
     );
+    Ok(ExitCode::SUCCESS)
+}
+
+/// The runs `--only` names (all of the grid without it); an unknown name lists the known.
+fn selected_runs(spec: &ExperimentSpec, only: &[String]) -> Result<Vec<agent::experiment::RunId>> {
+    let all = spec.runs();
+    if only.is_empty() {
+        return Ok(all);
+    }
+    only.iter()
+        .map(|name| {
+            all.iter()
+                .copied()
+                .find(|id| id.name() == *name)
+                .ok_or_else(|| {
+                    let known: Vec<String> = all.iter().map(|id| id.name()).collect();
+                    anyhow::anyhow!(
+                        "--only {name}: no such run in the spec (its runs: {})",
+                        known.join(", ")
+                    )
+                })
+        })
+        .collect()
+}
+
+/// `endonav experiment plan`: the folder made ready and its runs listed.
+fn plan(args: &PlanArgs) -> Result<ExitCode> {
+    let spec = ExperimentSpec::load(&args.spec)?;
+    spec.check_runnable()
+        .context("checking that every reward of the spec can run")?;
+    let x = if args.out.join(SPEC_FILE).exists() {
+        ExperimentDir::resume(&args.out, &spec)?
+    } else {
+        ExperimentDir::create(&args.out, &spec)?
+    };
+    let runs: Vec<serde_json::Value> = spec
+        .runs()
+        .into_iter()
+        .map(|id| {
+            let status = match x.status(id) {
+                RunStatus::New => "new",
+                RunStatus::Restart => "restart",
+                RunStatus::Resume => "resume",
+                RunStatus::Finished => "finished",
+            };
+            serde_json::json!({
+                "name": id.name(),
+                "reward": id.reward.name().to_lowercase(),
+                "seed": id.seed,
+                "status": status,
+                "dir": x.run_dir(id),
+            })
+        })
+        .collect();
+    if args.json {
+        let doc = serde_json::json!({ "dir": x.dir, "runs": runs });
+        println!("{}", serde_json::to_string_pretty(&doc)?);
+    } else {
+        for r in &runs {
+            println!(
+                "{:<16} {}",
+                r["name"].as_str().unwrap_or(""),
+                r["status"].as_str().unwrap_or("")
+            );
+        }
+    }
     Ok(ExitCode::SUCCESS)
 }
 

@@ -19,6 +19,7 @@ mod experiment;
 mod experiment_fig;
 mod irl;
 mod report;
+mod run_lock;
 mod simulate;
 mod toy;
 mod train;
@@ -92,12 +93,39 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     }
 }
 
+/// `ENDONAV_EXIT_WITH_PARENT=<pid>` (set by `python -m endonav.ray` for its trainers): die
+/// with the parent process, so a trainer never outlives the Ray worker that started it and
+/// keeps writing a run folder that a retried trial is about to take over (Linux; elsewhere
+/// the run folder's lock alone keeps the writers apart).
+fn exit_with_parent() {
+    let Some(parent) = std::env::var("ENDONAV_EXIT_WITH_PARENT")
+        .ok()
+        .and_then(|v| v.parse::<i32>().ok())
+    else {
+        return;
+    };
+    #[cfg(target_os = "linux")]
+    // SAFETY: prctl(PR_SET_PDEATHSIG) takes a signal number and has no memory effects;
+    // getppid cannot fail.
+    unsafe {
+        libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGKILL as libc::c_ulong);
+        // The parent may have died before the prctl took effect.
+        if libc::getppid() != parent {
+            eprintln!("error: the parent process {parent} is gone (ENDONAV_EXIT_WITH_PARENT)");
+            std::process::exit(1);
+        }
+    }
+    #[cfg(not(target_os = "linux"))]
+    let _ = parent;
+}
+
 fn main() -> ExitCode {
     #[cfg(unix)]
     // SAFETY: called once at start-up, before any thread exists; SIG_DFL is always valid.
     unsafe {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
+    exit_with_parent();
     let cli = Cli::parse();
     match run(cli) {
         Ok(code) => code,
@@ -105,6 +133,9 @@ fn main() -> ExitCode {
             eprintln!("error: {err}");
             for cause in err.chain().skip(1) {
                 eprintln!("  caused by: {cause}");
+            }
+            if err.chain().any(|c| c.is::<run_lock::Locked>()) {
+                return ExitCode::from(run_lock::LOCKED_EXIT);
             }
             ExitCode::FAILURE
         }

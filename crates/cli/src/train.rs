@@ -152,6 +152,11 @@ pub fn stop_on_ctrl_c() -> Result<Arc<AtomicBool>> {
 /// Run `endonav train`.
 pub fn run_train(args: TrainArgs) -> Result<ExitCode> {
     let stop = stop_on_ctrl_c()?;
+    // One writer per run folder, taken before the folder is read, replaced or staged.
+    let _lock = match (&args.resume, &args.out) {
+        (Some(dir), _) | (None, Some(dir)) => Some(crate::run_lock::RunLock::acquire(dir)?),
+        _ => None,
+    };
     let (dir, outcome) = match (&args.resume, &args.config, &args.out) {
         (Some(dir), _, _) => {
             let spec = EnvSpec::load_near(dir)?;

@@ -2,7 +2,8 @@
 //! times, at seeded random delays) and resumed with `endonav train --resume` each time ends
 //! with the uninterrupted run's numbers (every `metrics.csv` column but the wall clock), and
 //! every intermediate state of the folder is resumable. A corrupted checkpoint is refused
-//! with an error naming the file, never loaded.
+//! with an error naming the file, never loaded. A second writer on a run folder is refused
+//! (exit status 75) while the first lives, and the lock goes with a SIGKILLed holder.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -170,4 +171,58 @@ fn a_corrupted_checkpoint_is_refused() {
         );
         assert!(err.contains("checkpoint.bin"), "{what}: {err}");
     }
+}
+
+/// Waits until the run's lock file names `pid` (the writer got past its lock).
+fn wait_for_lock_holder(run: &Path, pid: u32) {
+    let lock = PathBuf::from(format!("{}.lock", run.display()));
+    let t0 = Instant::now();
+    while !std::fs::read_to_string(&lock).is_ok_and(|s| s.starts_with(&format!("pid {pid} "))) {
+        assert!(
+            t0.elapsed() < Duration::from_secs(60),
+            "{} never named pid {pid}",
+            lock.display()
+        );
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+#[test]
+fn one_writer_per_run_folder() {
+    let dir = scratch("lock");
+    let config = dir.join("long.toml");
+    // Long enough to still be running when the second writer comes.
+    std::fs::write(
+        &config,
+        TINY.replace("total_steps = 480", "total_steps = 100000000"),
+    )
+    .unwrap();
+    let run = dir.join("run");
+    let mut first = train(&config, &run).spawn().unwrap();
+    wait_for_lock_holder(&run, first.id());
+
+    // While it lives: --resume and a fresh --out (even with --force) are refused untouched.
+    for mut second in [resume(&run), {
+        let mut c = train(&config, &run);
+        c.arg("--force");
+        c
+    }] {
+        let out = second.output().unwrap();
+        assert_eq!(out.status.code(), Some(75), "{out:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains("is being written by another process"), "{err}");
+        assert!(err.contains(&format!("pid {}", first.id())), "{err}");
+    }
+    assert!(
+        run.join("config.toml").exists(),
+        "the refused writer touched the folder"
+    );
+
+    // The kernel releases the lock with its SIGKILLed holder: the next writer gets it.
+    first.kill().unwrap();
+    first.wait().unwrap();
+    let mut next = resume(&run).spawn().unwrap();
+    wait_for_lock_holder(&run, next.id());
+    next.kill().unwrap();
+    next.wait().unwrap();
 }
