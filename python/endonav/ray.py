@@ -202,7 +202,8 @@ def run_grid(
         for n in pending.values():
             states[n] = "running"
         results, failures = {}, {}
-        last = ""
+        last, last_states, last_print, drawn = "", None, 0.0, 0
+        tty = sys.stdout.isatty()
         while pending:
             ready, _ = ray.wait(list(pending), num_returns=1, timeout=poll_s)
             for ref in ready:
@@ -214,10 +215,20 @@ def run_grid(
                     failures[n] = e
                     states[n] = "failed"
             table = _table(out, names, states)
-            if not quiet and table != last:
+            if quiet or table == last:
+                continue
+            if tty:
+                # Redraw the table in place.
+                sys.stdout.write(f"\x1b[{drawn}F\x1b[J" if drawn else "")
                 print(table, flush=True)
-                print(flush=True)
-                last = table
+                drawn = table.count("\n") + 1
+            elif states != last_states or time.monotonic() - last_print > 60:
+                # A log: on each change of state, else once a minute.
+                print(table + "\n", flush=True)
+                last_print = time.monotonic()
+            last, last_states = table, dict(states)
+        if not quiet and not tty:
+            print(_table(out, names, states) + "\n", flush=True)
         for n in names:
             if n not in results and n not in failures:
                 results[n] = json.loads((Path(out) / "runs" / f"{n}.done.json").read_text())
