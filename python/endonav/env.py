@@ -187,7 +187,15 @@ class CerebralMTEnv(gym.Env):
         )
         self._core = _endonav.Core(toml_text, json.dumps(overrides))
         self.render_mode = render_mode
-        self.render_width = int(render_width)
+        try:
+            self.render_width = int(render_width)
+        except (TypeError, ValueError, OverflowError):
+            raise _endonav.EndonavError(
+                f"render_width must be an integer number of pixels, is {render_width!r}") from None
+        if not 200 <= self.render_width <= 4096:
+            # The figure needs at least 200 px per panel (anatomy::render::MIN_PANEL_WIDTH_PX).
+            raise _endonav.EndonavError(
+                f"render_width must be 200–4096 px, is {self.render_width}")
         olo, ohi = self._core.observation_bounds()
         alo, ahi = self._core.action_bounds()
         self.observation_space = spaces.Box(

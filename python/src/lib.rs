@@ -205,9 +205,10 @@ impl Core {
     /// trajectory coloured by tip force) as a uint8 array of shape (height, width, 3).
     #[pyo3(signature = (width_px=640))]
     fn render<'py>(&mut self, py: Python<'py>, width_px: u32) -> PyResult<Bound<'py, PyAny>> {
-        if !(64..=4096).contains(&width_px) {
+        let min = anatomy::render::MIN_PANEL_WIDTH_PX;
+        if !(min..=4096).contains(&width_px) {
             return Err(value_err(format!(
-                "render width must be 64–4096 px, is {width_px}"
+                "render width must be {min}–4096 px (at least {min} px per panel), is {width_px}"
             )));
         }
         let Core {

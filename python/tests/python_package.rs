@@ -2,7 +2,7 @@
 //!
 //! Why from a Rust test: the README's one test command (which CI runs) then covers the
 //! wheel too. This test does what a user on a fresh machine does: creates a virtual
-//! environment, installs maturin, gymnasium, numpy, pytest and ray into it from PyPI, builds
+//! environment, installs maturin, gymnasium, numpy, pytest, hypothesis and ray into it from PyPI, builds
 //! the wheel with maturin from this repository, installs it, and runs `pytest
 //! python/tests` against the installed package (from outside the source tree, so the
 //! installed wheel is what is imported).
@@ -24,6 +24,8 @@ const REQUIREMENTS: &[&str] = &[
     "gymnasium>=1.0",
     "numpy>=1.21",
     "pytest>=7",
+    // property tests of the Python API (python/tests/test_properties.py)
+    "hypothesis>=6",
     // python -m endonav.ray (the experiment grid on Ray) and its test; about 50 s to install.
     "ray>=2.9,<3",
 ];
@@ -79,7 +81,10 @@ fn python_package_builds_and_passes_pytest() -> Result<(), String> {
     let t0 = Instant::now();
 
     // 1. The virtual environment with the build and test tools.
-    let check = ["-c", "import maturin, gymnasium, numpy, pytest, ray"];
+    let check = [
+        "-c",
+        "import maturin, gymnasium, numpy, pytest, ray, hypothesis",
+    ];
     if !(py.exists()
         && Command::new(&py)
             .args(check)
