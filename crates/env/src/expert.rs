@@ -46,9 +46,10 @@ pub struct ExpertParams {
     /// centerline 4 mm ahead when the tip is off it. Default: 0.2.
     pub turn_threshold: f64,
     /// Wire push speed while steering with its aim within `aim_tolerance_rad`, normalised.
-    /// Default: 0.6.
+    /// Default: 1 (slower pushing spends the 200-step budget: on vasc07 the expert timed out
+    /// in half its episodes at 0.6).
     pub steer_push: f64,
-    /// Wire push speed while steering with a worse aim, normalised. Default: 0.3.
+    /// Wire push speed while steering with a worse aim, normalised. Default: 0.6.
     pub slow_push: f64,
     /// Aim error that counts as aimed, rad. Default: 0.6.
     pub aim_tolerance_rad: f64,
@@ -79,6 +80,17 @@ pub struct ExpertParams {
     pub pair_wrong_margin_mm: f64,
     /// Tip force above which the wire stops pushing, N. Default: infinite (off).
     pub force_limit_n: f64,
+    /// A leading wire that stalls with its tip within this margin of the route is supported
+    /// (the catheter advanced over it) before it is pulled back, mm. Default: 1.
+    pub support_margin_mm: f64,
+    /// Most steps the catheter advances for one support, steps. Default: 6.
+    pub support_steps: usize,
+    /// While steering, the bend is also aimed away from the ostia of side branches that
+    /// leave the route from this far behind the tip to `lookahead_mm` ahead, mm. Default: 2.
+    pub avoid_behind_mm: f64,
+    /// Weight of aiming away from those ostia against aiming along the route (1: equal;
+    /// 0: off). Default: 1.
+    pub avoid_weight: f64,
 }
 
 impl Default for ExpertParams {
@@ -90,8 +102,8 @@ impl Default for ExpertParams {
             lead_past_mm: 10.0,
             lookahead_mm: 6.0,
             turn_threshold: 0.2,
-            steer_push: 0.6,
-            slow_push: 0.3,
+            steer_push: 1.0,
+            slow_push: 0.6,
             aim_tolerance_rad: 0.6,
             pair_stall_steps: 30,
             ostium_stall_steps: 5,
@@ -103,6 +115,10 @@ impl Default for ExpertParams {
             wrong_branch_margin_mm: 2.0,
             pair_wrong_margin_mm: 2.5,
             force_limit_n: f64::INFINITY,
+            support_margin_mm: 1.0,
+            support_steps: 6,
+            avoid_behind_mm: 2.0,
+            avoid_weight: 1.0,
         }
     }
 }
@@ -122,6 +138,10 @@ enum Mode {
     /// The wire alone pulls back to this inserted length, then steers again (each retry aims
     /// a further `retry_turn_rad` around the shaft).
     WireBackOff { wire_mm: f64, until_s: f64 },
+    /// The wire stalled on the route: it holds while the catheter advances over it (to
+    /// `tip_out_mm` behind its tip) for support, then the wire steers on. `steps` counts
+    /// the steps spent (the catheter may not get there).
+    Support { until_s: f64, steps: usize },
 }
 
 /// The scripted expert controller.
@@ -143,6 +163,21 @@ impl Expert {
             history_mm: Vec::new(),
             last_push: 0.0,
             wire_tries: 0,
+        }
+    }
+}
+
+impl Expert {
+    /// The name of what the expert is doing now (`pair`, `pair-back-off`, `tip-out`, `steer`,
+    /// `wire-back-off`): for traces and tests.
+    pub fn phase(&self) -> &'static str {
+        match self.mode {
+            Mode::Pair => "pair",
+            Mode::PairBackOff { .. } => "pair-back-off",
+            Mode::TipOut { .. } => "tip-out",
+            Mode::Steer { .. } => "steer",
+            Mode::WireBackOff { .. } => "wire-back-off",
+            Mode::Support { .. } => "support",
         }
     }
 }
@@ -297,6 +332,15 @@ impl Controller for Expert {
                         self.history_mm.clear();
                     }
                     a[CATHETER_TRANSLATION] = toward(wire_in - p.pair_gap_mm, cath_in);
+                } else if stalled
+                    && !wrong_by(p.support_margin_mm)
+                    && cath_in < wire_in - p.tip_out_mm - 1.0
+                {
+                    // Stalled on the route with the catheter far behind: bring the catheter
+                    // up over the wire for support instead of giving up ground.
+                    self.mode = Mode::Support { until_s, steps: 0 };
+                    self.history_mm.clear();
+                    a[CATHETER_TRANSLATION] = toward(wire_in - p.tip_out_mm, cath_in).max(0.0);
                 } else if (wrong || stalled) && self.wire_tries >= p.wire_tries {
                     // The wire keeps failing from here: back the pair off further.
                     self.wire_tries = 0;
@@ -338,12 +382,28 @@ impl Controller for Expert {
                         (Some(t), Some(sd)) => {
                             let lt = lateral(turn, sd);
                             let centre = lateral(point_at(route, s_tip + 4.0) - tip, sd);
-                            let want = if lt.length() > p.turn_threshold {
-                                Some(lt)
+                            let base = if lt.length() > p.turn_threshold {
+                                lt.try_normalize()
                             } else if centre.length() > 0.3 {
-                                Some(centre)
+                                centre.try_normalize()
                             } else {
                                 None
+                            };
+                            // Away from the ostia of side branches just ahead of the tip.
+                            let away: DVec3 = input
+                                .course
+                                .side_branches()
+                                .iter()
+                                .filter(|b| {
+                                    b.route_arc_mm > s_tip - p.avoid_behind_mm
+                                        && b.route_arc_mm < s_tip + p.lookahead_mm
+                                })
+                                .filter_map(|b| lateral(b.direction, sd).try_normalize())
+                                .fold(DVec3::ZERO, |acc, d| acc - d);
+                            let away = away.try_normalize().map(|v| p.avoid_weight * v);
+                            let want = match (base, away) {
+                                (Some(b), Some(v)) => (b + v).try_normalize(),
+                                (b, v) => b.or(v),
                             };
                             // Each retry from here aims a further step around the shaft.
                             let offset = self.wire_tries as f64 * p.retry_turn_rad;
@@ -374,6 +434,19 @@ impl Controller for Expert {
                     // The catheter follows the leading wire at `lead_mm` (never pulling back),
                     // supporting it without covering its curved tip.
                     a[CATHETER_TRANSLATION] = toward(wire_in - p.lead_mm, cath_in).max(0.0);
+                }
+            }
+            Mode::Support { until_s, steps } => {
+                let want = wire_in - p.tip_out_mm;
+                if cath_in >= want - 0.3 || steps >= p.support_steps {
+                    self.mode = Mode::Steer { until_s };
+                    self.history_mm.clear();
+                } else {
+                    self.mode = Mode::Support {
+                        until_s,
+                        steps: steps + 1,
+                    };
+                    a[CATHETER_TRANSLATION] = toward(want, cath_in).max(0.0);
                 }
             }
             Mode::WireBackOff { wire_mm, until_s } => {
