@@ -7,7 +7,10 @@ fn main() {
     let names: Vec<String> = a[1].split(',').map(|s| s.to_string()).collect();
     let n: usize = a[2].parse().unwrap();
     let seed: u64 = a[3].parse().unwrap();
-    let p = EnvParams { cases: names.clone(), ..EnvParams::default() };
+    let p = EnvParams {
+        cases: names.clone(),
+        ..EnvParams::default()
+    };
     let cases = Arc::new(CaseSet::load(&p.cases).unwrap());
     let mut ep = ExpertParams::default();
     for kv in &a[4..] {
@@ -32,6 +35,8 @@ fn main() {
             "wm" => ep.wrong_branch_margin_mm = f,
             "pwm" => ep.pair_wrong_margin_mm = f,
             "gap" => ep.pair_gap_mm = f,
+            "mm" => ep.min_move = f,
+            "ms" => ep.move_steps = f as usize,
             "sm" => ep.support_margin_mm = f,
             "sst" => ep.support_steps = f as usize,
             "ab" => ep.avoid_behind_mm = f,
@@ -39,14 +44,31 @@ fn main() {
             _ => panic!("unknown key {k}"),
         }
     }
-    let runs = evaluation::run_schedule(&|| Ok(Box::new(Expert::new(ep)) as Box<dyn Controller>), &p, &cases, n, seed, false).unwrap();
+    let runs = evaluation::run_schedule(
+        &|| Ok(Box::new(Expert::new(ep)) as Box<dyn Controller>),
+        &p,
+        &cases,
+        n,
+        seed,
+        false,
+    )
+    .unwrap();
     let mut tot = 0;
     for c in 0..cases.len() {
         let r: Vec<_> = runs.iter().filter(|r| r.episode.case_index == c).collect();
         let ok = r.iter().filter(|r| r.metrics.success).count();
         tot += ok;
-        let fails: Vec<String> = r.iter().filter(|r| !r.metrics.success).map(|r| format!("{}", r.episode.k)).collect();
-        println!("{:10} {:5.1}% fail k: {}", cases.keys()[c], 100.0 * ok as f64 / r.len() as f64, fails.join(","));
+        let fails: Vec<String> = r
+            .iter()
+            .filter(|r| !r.metrics.success)
+            .map(|r| format!("{}", r.episode.k))
+            .collect();
+        println!(
+            "{:10} {:5.1}% fail k: {}",
+            cases.keys()[c],
+            100.0 * ok as f64 / r.len() as f64,
+            fails.join(",")
+        );
     }
     println!("overall {:.1}%", 100.0 * tot as f64 / runs.len() as f64);
 }

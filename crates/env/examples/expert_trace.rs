@@ -7,7 +7,10 @@ fn main() {
     let case = a[1].clone();
     let seed: u64 = a[2].parse().unwrap();
     let ks: Vec<usize> = a[3].split(',').map(|s| s.parse().unwrap()).collect();
-    let p = EnvParams { cases: vec![case.clone()], ..EnvParams::default() };
+    let p = EnvParams {
+        cases: vec![case.clone()],
+        ..EnvParams::default()
+    };
     let cases = Arc::new(CaseSet::load(&p.cases).unwrap());
     for k in ks {
         let ep = evaluation::scheduled_episode(&p, &cases, seed, 0, k).unwrap();
@@ -35,7 +38,10 @@ fn main() {
             };
             println!("{line}");
             let out = env.step(&act).unwrap();
-            if out.done() { println!("done success={} {:?}", out.terminated, out.info.truncation); break; }
+            if out.done() {
+                println!("done success={} {:?}", out.terminated, out.info.truncation);
+                break;
+            }
         }
     }
 }

@@ -65,6 +65,33 @@ pub fn truncation(
     }
 }
 
+/// True when `loc` lies in the carotid siphon: on an ICA, between the start of its cavernous
+/// segment (C3–C4) and the start of its supraclinoid segment (C6), by the branch's segment
+/// marks. False on an ICA without those marks (most imports) and on every other artery.
+pub fn in_siphon(tree: &anatomy::VesselTree, loc: &anatomy::CenterlineLocation) -> bool {
+    use anatomy::{Artery, IcaSegment};
+    let Some(b) = tree.branches.get(loc.branch) else {
+        return false;
+    };
+    if b.label.artery != Artery::Ica {
+        return false;
+    }
+    let arcs = b.arc_lengths_mm();
+    let start = |seg: IcaSegment| {
+        b.segments
+            .iter()
+            .find(|m| m.segment == seg)
+            .and_then(|m| arcs.get(m.start_point).copied())
+    };
+    match (
+        start(IcaSegment::Cavernous),
+        start(IcaSegment::Supraclinoid),
+    ) {
+        (Some(from), Some(to)) => loc.arc_mm >= from && loc.arc_mm < to,
+        _ => false,
+    }
+}
+
 /// The guidewire tip force reading a step uses (the reward's and the metrics' ‖P‖), N.
 pub fn tip_force_reading(s: &SimSnapshot, sample: TipForceSample) -> f64 {
     tip_force_readings(s, sample).guidewire_n
@@ -223,6 +250,43 @@ mod tests {
         assert!(!terminal(t + DVec3::new(3.0, 0.1, 4.0), t, 5.0));
         // A point 4 mm away in the image plane but 6 mm away in depth is not a success.
         assert!(!terminal(t + DVec3::new(4.0, 6.0, 0.0), t, 5.0));
+    }
+
+    #[test]
+    fn the_siphon_is_the_icas_cavernous_and_clinoid_segments() {
+        use anatomy::{Artery, CenterlineLocation, IcaSegment};
+        let case = anatomy::builtin_case("vasc01").unwrap();
+        let tree = &case.tree;
+        let (id, ica) = tree
+            .branches
+            .iter()
+            .enumerate()
+            .find(|(_, b)| b.label.artery == Artery::Ica)
+            .unwrap();
+        let arcs = ica.arc_lengths_mm();
+        let mark = |seg| {
+            let m = ica.segments.iter().find(|m| m.segment == seg).unwrap();
+            arcs[m.start_point]
+        };
+        let (from, to) = (mark(IcaSegment::Cavernous), mark(IcaSegment::Supraclinoid));
+        assert!(from < to);
+        let at = |branch, arc_mm| CenterlineLocation {
+            branch,
+            arc_mm,
+            point_mm: DVec3::ZERO,
+            distance_mm: 0.0,
+        };
+        assert!(in_siphon(tree, &at(id, 0.5 * (from + to))));
+        assert!(in_siphon(tree, &at(id, from)));
+        assert!(!in_siphon(tree, &at(id, from - 0.5)));
+        assert!(!in_siphon(tree, &at(id, to)));
+        let m1 = tree
+            .branches
+            .iter()
+            .position(|b| b.label.artery != Artery::Ica)
+            .unwrap();
+        assert!(!in_siphon(tree, &at(m1, 0.5 * (from + to))));
+        assert!(!in_siphon(tree, &at(tree.branches.len() + 3, 1.0)));
     }
 
     #[test]

@@ -91,6 +91,13 @@ pub struct ExpertParams {
     /// Weight of aiming away from those ostia against aiming along the route (1: equal;
     /// 0: off). Default: 1.
     pub avoid_weight: f64,
+    /// Least speed of a positioning move of the wire (pushing its tip out, pulling it back),
+    /// normalised: the drive's friction may hold a device under smaller commands.
+    /// Default: 0.5.
+    pub min_move: f64,
+    /// Most steps a positioning move of the wire takes before the expert goes on, steps.
+    /// Default: 4 (on vasc07 such moves waited 40–60 steps for the last 0.1 mm).
+    pub move_steps: usize,
 }
 
 impl Default for ExpertParams {
@@ -119,6 +126,8 @@ impl Default for ExpertParams {
             support_steps: 6,
             avoid_behind_mm: 2.0,
             avoid_weight: 1.0,
+            min_move: 0.5,
+            move_steps: 4,
         }
     }
 }
@@ -132,12 +141,16 @@ enum Mode {
     /// `min_cath_mm` inserted; then the wire is pushed out of the catheter and steers.
     PairBackOff { stuck_s: f64, min_cath_mm: f64 },
     /// The wire pushes its curved tip out of the catheter, then steers.
-    TipOut { until_s: f64 },
+    TipOut { until_s: f64, steps: usize },
     /// The wire leads, aimed, until its tip passes route arc `until_s`.
     Steer { until_s: f64 },
     /// The wire alone pulls back to this inserted length, then steers again (each retry aims
     /// a further `retry_turn_rad` around the shaft).
-    WireBackOff { wire_mm: f64, until_s: f64 },
+    WireBackOff {
+        wire_mm: f64,
+        until_s: f64,
+        steps: usize,
+    },
     /// The wire stalled on the route: it holds while the catheter advances over it (to
     /// `tip_out_mm` behind its tip) for support, then the wire steers on. `steps` counts
     /// the steps spent (the catheter may not get there).
@@ -310,13 +323,21 @@ impl Controller for Expert {
                 } else {
                     self.mode = Mode::TipOut {
                         until_s: stuck_s + p.lead_past_mm,
+                        steps: 0,
                     };
                     self.history_mm.clear();
                 }
             }
-            Mode::TipOut { until_s } => {
-                if wire_in < cath_in + p.tip_out_mm - 0.05 {
-                    a[GUIDEWIRE_TRANSLATION] = toward(cath_in + p.tip_out_mm, wire_in);
+            Mode::TipOut { until_s, steps } => {
+                // Small commands may not move a device held by friction: push at least
+                // `min_move` and give up waiting after `move_steps`.
+                if wire_in < cath_in + p.tip_out_mm - 0.3 && steps < p.move_steps {
+                    self.mode = Mode::TipOut {
+                        until_s,
+                        steps: steps + 1,
+                    };
+                    a[GUIDEWIRE_TRANSLATION] =
+                        toward(cath_in + p.tip_out_mm, wire_in).max(p.min_move);
                 } else {
                     self.mode = Mode::Steer { until_s };
                     self.history_mm.clear();
@@ -359,7 +380,11 @@ impl Controller for Expert {
                         (cath_in + p.tip_out_mm).min(wire_in)
                     };
                     let wire_mm = (wire_in - p.backoff_mm).max(floor).max(0.0);
-                    self.mode = Mode::WireBackOff { wire_mm, until_s };
+                    self.mode = Mode::WireBackOff {
+                        wire_mm,
+                        until_s,
+                        steps: 0,
+                    };
                     self.history_mm.clear();
                     a[GUIDEWIRE_TRANSLATION] = toward(wire_mm, wire_in).min(0.0);
                 } else {
@@ -449,11 +474,20 @@ impl Controller for Expert {
                     a[CATHETER_TRANSLATION] = toward(want, cath_in).max(0.0);
                 }
             }
-            Mode::WireBackOff { wire_mm, until_s } => {
-                if wire_in > wire_mm + 0.05 {
-                    a[GUIDEWIRE_TRANSLATION] = toward(wire_mm, wire_in).min(0.0);
+            Mode::WireBackOff {
+                wire_mm,
+                until_s,
+                steps,
+            } => {
+                if wire_in > wire_mm + 0.3 && steps < p.move_steps {
+                    self.mode = Mode::WireBackOff {
+                        wire_mm,
+                        until_s,
+                        steps: steps + 1,
+                    };
+                    a[GUIDEWIRE_TRANSLATION] = toward(wire_mm, wire_in).min(-p.min_move);
                 } else {
-                    self.mode = Mode::TipOut { until_s };
+                    self.mode = Mode::TipOut { until_s, steps: 0 };
                 }
             }
         }

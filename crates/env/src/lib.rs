@@ -103,8 +103,8 @@ pub use demo::{
 };
 pub use env::Env;
 pub use episode::{
-    terminal, tip_force_reading, tip_force_readings, truncation, EpisodeSpec, ResetInfo, StepInfo,
-    StepOutcome, TipForceReadings, TruncationReason,
+    in_siphon, terminal, tip_force_reading, tip_force_readings, truncation, EpisodeSpec, ResetInfo,
+    StepInfo, StepOutcome, TipForceReadings, TruncationReason,
 };
 pub use error::{EnvError, Result};
 pub use expert::{Expert, ExpertParams};
@@ -114,7 +114,8 @@ pub use irl_model::{
     IRL_MODEL_FORMAT, IRL_MODEL_VERSION,
 };
 pub use metrics::{
-    mean_sd, summarise, EpisodeMetrics, EpisodeRecorder, MetricsSummary, StepRecord,
+    failure_class, mean_sd, summarise, EpisodeMetrics, EpisodeRecorder, FailureClass,
+    MetricsSummary, StepRecord,
 };
 pub use observation::{
     action_space, observation, observation_layout, observation_space, tracking_2d, BoxSpace,

@@ -99,8 +99,51 @@ pub struct EpisodeMetrics {
     pub wrong_branch_entered: bool,
     /// Why the episode was truncated, if it was.
     pub truncation: Option<TruncationReason>,
+    /// How an unsuccessful episode failed (see [`failure_class`]); `None` when successful.
+    #[serde(default)]
+    pub failure: Option<FailureClass>,
     /// Sum of the rewards, dimensionless.
     pub episode_return: f64,
+}
+
+/// How an unsuccessful episode failed, judged from where the guidewire tip ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FailureClass {
+    /// The simulator failed.
+    SimError,
+    /// The tip ended in a branch off the route (beyond the env's wrong-branch margin),
+    /// whether the episode timed out there or hit its vessel end.
+    WrongBranch,
+    /// The tip ended in the carotid siphon (the ICA's cavernous or clinoid segment, C3–C5):
+    /// the devices stalled in the loop.
+    SiphonStall,
+    /// The tip ended at a vessel end on the route (beyond the target).
+    VesselEnd,
+    /// The step limit ran out with the tip on the route past the siphon (or on an ICA
+    /// without segment marks): too slow, or stuck elsewhere.
+    TimeOut,
+}
+
+/// The failure class of an episode that ended with `truncation` (None: successful or not
+/// yet over), its tip in a wrong branch or not and in the siphon or not at its last step.
+/// Precedence: simulator error, wrong branch, siphon, vessel end, time-out.
+pub fn failure_class(
+    success: bool,
+    truncation: Option<TruncationReason>,
+    wrong_branch_at_end: bool,
+    in_siphon_at_end: bool,
+) -> Option<FailureClass> {
+    if success {
+        return None;
+    }
+    Some(match truncation {
+        Some(TruncationReason::SimError) => FailureClass::SimError,
+        _ if wrong_branch_at_end => FailureClass::WrongBranch,
+        _ if in_siphon_at_end => FailureClass::SiphonStall,
+        Some(TruncationReason::VesselEnd { .. }) => FailureClass::VesselEnd,
+        _ => FailureClass::TimeOut,
+    })
 }
 
 /// Accumulates one episode's metrics step by step.
@@ -127,6 +170,8 @@ pub struct EpisodeRecorder {
     equilibrium_force_max: f64,
     trajectory_mm: f64,
     wrong_branch: bool,
+    wrong_branch_now: bool,
+    in_siphon_now: bool,
     episode_return: f64,
 }
 
@@ -153,6 +198,8 @@ pub struct StepRecord {
     pub path_length_mm: f64,
     /// The tip is in a wrong branch after the step.
     pub wrong_branch: bool,
+    /// The tip is in the carotid siphon after the step (ICA cavernous or clinoid segment).
+    pub in_siphon: bool,
     /// The step's reward.
     pub reward: f64,
 }
@@ -182,6 +229,8 @@ impl EpisodeRecorder {
             equilibrium_force_max: 0.0,
             trajectory_mm: 0.0,
             wrong_branch: false,
+            wrong_branch_now: false,
+            in_siphon_now: false,
             episode_return: 0.0,
         }
     }
@@ -214,6 +263,8 @@ impl EpisodeRecorder {
         self.last_tip_mm = s.tip_mm;
         self.final_path_length_mm = s.path_length_mm;
         self.wrong_branch |= s.wrong_branch;
+        self.wrong_branch_now = s.wrong_branch;
+        self.in_siphon_now = s.in_siphon;
         self.episode_return += s.reward;
     }
 
@@ -266,6 +317,12 @@ impl EpisodeRecorder {
             trajectory_length_mm: self.trajectory_mm,
             wrong_branch_entered: self.wrong_branch,
             truncation,
+            failure: failure_class(
+                success,
+                truncation,
+                self.wrong_branch_now,
+                self.in_siphon_now,
+            ),
             episode_return: self.episode_return,
         }
     }
@@ -341,6 +398,16 @@ pub struct MetricsSummary {
     pub sim_errors: usize,
     /// Number of episodes truncated at a vessel end.
     pub vessel_end_truncations: usize,
+    /// Failed episodes whose tip ended in a wrong branch ([`FailureClass::WrongBranch`]).
+    #[serde(default)]
+    pub wrong_branch_failures: usize,
+    /// Failed episodes whose tip ended in the siphon ([`FailureClass::SiphonStall`]).
+    #[serde(default)]
+    pub siphon_stall_failures: usize,
+    /// Failed episodes that timed out on the route past the siphon
+    /// ([`FailureClass::TimeOut`]).
+    #[serde(default)]
+    pub time_out_failures: usize,
     /// Mean episode return.
     pub episode_return: f64,
     /// Its SD.
@@ -350,7 +417,7 @@ pub struct MetricsSummary {
 impl MetricsSummary {
     /// Every field, in declaration order, named as in JSON: the columns a table of summaries
     /// (the learner's `metrics.csv`) writes after its own.
-    pub const FIELDS: [&'static str; 33] = [
+    pub const FIELDS: [&'static str; 36] = [
         "episodes",
         "success_rate",
         "success_rate_sd",
@@ -382,6 +449,9 @@ impl MetricsSummary {
         "wrong_branch_rate",
         "sim_errors",
         "vessel_end_truncations",
+        "wrong_branch_failures",
+        "siphon_stall_failures",
+        "time_out_failures",
         "episode_return",
         "episode_return_sd",
     ];
@@ -478,6 +548,7 @@ pub fn summarise(eps: &[EpisodeMetrics]) -> MetricsSummary {
     let (traj, traj_sd) = mean_sd(&col(&|e| Some(e.trajectory_length_mm)));
     let (steps, steps_sd) = mean_sd(&col(&|e| Some(e.steps as f64)));
     let (ret, ret_sd) = mean_sd(&col(&|e| Some(e.episode_return)));
+    let count_failures = |c: FailureClass| eps.iter().filter(|e| e.failure == Some(c)).count();
     MetricsSummary {
         episodes: n,
         success_rate,
@@ -522,6 +593,9 @@ pub fn summarise(eps: &[EpisodeMetrics]) -> MetricsSummary {
             .iter()
             .filter(|e| matches!(e.truncation, Some(TruncationReason::VesselEnd { .. })))
             .count(),
+        wrong_branch_failures: count_failures(FailureClass::WrongBranch),
+        siphon_stall_failures: count_failures(FailureClass::SiphonStall),
+        time_out_failures: count_failures(FailureClass::TimeOut),
         episode_return: ret,
         episode_return_sd: ret_sd,
     }
@@ -550,6 +624,7 @@ mod tests {
             residual_n: if f > 0.6 { 0.05 } else { 0.001 },
             path_length_mm: path,
             wrong_branch: wrong,
+            in_siphon: false,
             reward: r,
         }
     }
@@ -655,6 +730,42 @@ mod tests {
         ] {
             assert!(json.get(key).is_some(), "missing {key}");
         }
+    }
+
+    #[test]
+    fn failures_are_classified_by_where_the_tip_ended() {
+        use FailureClass::*;
+        let t = Some(TruncationReason::MaxSteps);
+        let end = Some(TruncationReason::VesselEnd {
+            device: crate::sim::Device::Guidewire,
+        });
+        assert_eq!(failure_class(true, None, true, true), None);
+        assert_eq!(failure_class(false, t, false, false), Some(TimeOut));
+        assert_eq!(failure_class(false, t, false, true), Some(SiphonStall));
+        assert_eq!(failure_class(false, t, true, true), Some(WrongBranch));
+        assert_eq!(failure_class(false, end, true, false), Some(WrongBranch));
+        assert_eq!(failure_class(false, end, false, false), Some(VesselEnd));
+        let sim = Some(TruncationReason::SimError);
+        assert_eq!(failure_class(false, sim, true, true), Some(SimError));
+        // episode B ends on the route outside the siphon at the step limit
+        assert_eq!(episode_b().failure, Some(TimeOut));
+        assert_eq!(episode_a().failure, None);
+        let mut r = EpisodeRecorder::new(7.5, 50.0, DVec3::ZERO);
+        r.record(&StepRecord {
+            in_siphon: true,
+            ..step(1.0, 0.2, 0.2, 40.0, false, 0.0)
+        });
+        let siphon = r.finish(false, t);
+        assert_eq!(siphon.failure, Some(SiphonStall));
+        let s = summarise(&[episode_a(), episode_b(), siphon]);
+        assert_eq!(
+            (
+                s.time_out_failures,
+                s.siphon_stall_failures,
+                s.wrong_branch_failures
+            ),
+            (1, 1, 0)
+        );
     }
 
     #[test]
