@@ -61,7 +61,7 @@ fn main() {
         let fails: Vec<String> = r
             .iter()
             .filter(|r| !r.metrics.success)
-            .map(|r| format!("{}", r.episode.k))
+            .map(|r| format!("{}:{:?}", r.episode.k, r.metrics.failure))
             .collect();
         println!(
             "{:10} {:5.1}% fail k: {}",
