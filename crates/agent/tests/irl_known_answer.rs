@@ -111,3 +111,49 @@ fn recovers_a_known_reward_and_nothing_from_random_demonstrations() {
         "the reward from random demonstrations moves the policy: TV {tv0}"
     );
 }
+
+/// The navigation task's situation: episodes end on success. With an absorbing goal the
+/// soft-optimal demonstrations end at the goal after a few steps while most random
+/// background trajectories run the whole horizon, so a learner that scored each trajectory
+/// on its own states would separate them by length alone. Scored on the common horizon
+/// (the goal held), the learned reward must still rank the cells like the true one and
+/// reproduce the true policy's visits.
+#[test]
+fn recovers_a_known_reward_when_demonstrations_end_at_a_goal() {
+    let world = GridWorld::with_goal();
+    let true_policy = world.soft_policy(&world.reward);
+    let cfg = IrlConfig {
+        length_penalty: world.length_penalty,
+        ..config()
+    };
+    let data = world.dataset(&true_policy, 24, 48, 3);
+    let mean_len = |demo: bool| {
+        let (n, s) = data.groups.iter().fold((0, 0), |(n, s), g| {
+            let ts = if demo { &g.demos } else { &g.background };
+            (n + ts.len(), s + ts.iter().map(|t| t.len).sum::<usize>())
+        });
+        s as f64 / n as f64
+    };
+    let (len_demo, len_bg) = (mean_len(true), mean_len(false));
+    assert!(
+        len_demo < 0.8 * len_bg,
+        "the check needs shorter demonstrations: {len_demo} vs {len_bg} steps"
+    );
+    let out = train(&data, &cfg, &mut |_| true).unwrap();
+    let r = learned(&world, &out.net);
+    let corr = correlation(&r, &world.reward);
+    let v_true = world.visitation(&true_policy);
+    let tv = total_variation(&world.visitation(&world.soft_policy(&r)), &v_true);
+    let tv_random = total_variation(&world.visitation(&world.uniform_policy()), &v_true);
+    let first = out.history.first().unwrap();
+    let last = out.history.last().unwrap();
+    eprintln!(
+        "goal world: demonstrations {len_demo:.1} steps, background {len_bg:.1}; correlation \
+         {corr:.3}, visitation TV {tv:.3} (random policy {tv_random:.3}), ESS {:.1} -> {:.1}, \
+         {:.1} s",
+        first.ess, last.ess, out.seconds
+    );
+    assert!(corr >= 0.9, "correlation {corr}");
+    assert!(tv <= 0.08, "visitation TV {tv}");
+    assert!(tv_random > 0.2, "too easy: TV of random {tv_random}");
+}

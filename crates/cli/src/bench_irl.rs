@@ -79,6 +79,7 @@ fn synthetic(a: &IrlArgs, config: &IrlConfig) -> IrlData {
     let per_group = s.random + s.push + s.perturbed_noise.len() * s.perturbed_per_noise;
     IrlData {
         dim: OBS_LEN,
+        horizon: a.demo_steps.max(a.background_steps),
         input_mask: vec![true; OBS_LEN],
         groups: (0..a.groups)
             .map(|_| Group {

@@ -10,6 +10,10 @@
 //! push-only and perturbed-expert rollouts, since random actions never leave the insertion
 //! region, which makes the reward relative to that sampler (the relative-entropy IRL view,
 //! Boularias et al. 2011). The fit maximises the demonstrations' log-likelihood.
+//! Every trajectory is scored over the same horizon `H` (the task's `max_steps`): one that
+//! ended sooner (success) holds its final state for the remaining steps, absorbing, so
+//! `Σ_t r_θ(o_t)` always has `H` terms and a constant reward cannot tell a short
+//! demonstration from a long rollout; `λ·|τ|` counts the steps taken.
 //!
 //! **Reward network.** State-only: `r_θ` sees the observation, not the action. The paper's
 //! R2 is queried with the observation alone; a state-only reward is also what MaxEnt IRL can
@@ -39,4 +43,6 @@ mod train;
 
 pub use config::{IrlConfig, SamplerConfig};
 pub use estimator::{estimate_group, GroupEstimate};
-pub use train::{nll, train, Group, IrlData, IrlOutcome, IterStats, Trajectory};
+pub use train::{
+    nll, train, trajectory_log_weight, Group, IrlData, IrlOutcome, IterStats, Trajectory,
+};

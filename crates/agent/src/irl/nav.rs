@@ -97,6 +97,9 @@ pub struct NavGroup {
 pub struct NavData {
     /// The side.
     pub side: Side,
+    /// The task's `max_steps`: the horizon every trajectory is scored over (an episode that
+    /// ended sooner holds its final state; [`IrlData::horizon`]).
+    pub horizon: usize,
     /// The groups.
     pub groups: Vec<NavGroup>,
     /// What it was built from (the demonstration directory).
@@ -291,6 +294,7 @@ pub fn build_nav_data<S: Simulator>(
         .collect();
     Ok(NavData {
         side,
+        horizon: d.manifest.env.max_steps,
         groups,
         source: source.to_string(),
     })
@@ -309,6 +313,7 @@ impl NavData {
         let traj = |t: &NavTrajectory| Trajectory::from_states(&t.obs);
         IrlData {
             dim: OBS_LEN,
+            horizon: self.horizon,
             input_mask: mask,
             groups: self
                 .groups

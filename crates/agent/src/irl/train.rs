@@ -3,7 +3,14 @@
 //!
 //! One iteration, on a batch of groups (episode contexts):
 //! 1. the network scores every state of the batch's trajectories, `r_s = bound·tanh(z_s)`;
-//! 2. each trajectory's log-weight `f_j = Σ_{s∈τ_j} r_s/α − λ·|τ_j|`;
+//! 2. each trajectory's log-weight over the common horizon `H` ([`IrlData::horizon`]):
+//!    `f_j = (Σ_{s∈τ_j} r_s + (H − |τ_j|)·r_{last(τ_j)})/α − λ·|τ_j|`: an episode that ended
+//!    after `|τ_j| < H` steps (success, a vessel end) stays in its final state, absorbing, for
+//!    the rest of the horizon, and the length penalty counts the steps actually taken. Every
+//!    trajectory of a group is then scored over the same `H` states, so a constant added to
+//!    `r` adds the same `H/α` to every `f_j` and cancels in the normalised weights: length
+//!    alone no longer tells a short demonstration from a long rollout (the absorbing-state
+//!    treatment of Kostrikov et al. 2019, "Discriminator-Actor-Critic");
 //! 3. per group, `log Ẑ_g` and the importance weights `π_j` ([`estimate_group`]);
 //! 4. the MaxEnt gradient `∇L = E_{p_θ}[∇f] − E_D[∇f]` per group, with the model expectation
 //!    estimated by the importance weights: `∂L/∂f_j = (π_j − [j∈D_g]/n_D)/G`; the backward pass
@@ -73,6 +80,11 @@ pub struct Group {
 pub struct IrlData {
     /// Feature length of a state.
     pub dim: usize,
+    /// The common horizon `H`, in states (steps): every trajectory is scored over `H` states,
+    /// one that ended sooner holding its final state for the remaining `H − len` (absorbing;
+    /// see the module doc). At least the longest trajectory; for the navigation task the
+    /// task's `max_steps`.
+    pub horizon: usize,
     /// Features the network sees (the others are zeroed after standardising).
     pub input_mask: Vec<bool>,
     /// The groups.
@@ -96,6 +108,19 @@ impl IrlData {
         }
         if self.groups.is_empty() {
             return shape("no groups (no demonstrations)".into());
+        }
+        if let Some((g, k, len)) = self.groups.iter().enumerate().find_map(|(g, grp)| {
+            grp.demos
+                .iter()
+                .chain(&grp.background)
+                .enumerate()
+                .find(|(_, t)| t.len > self.horizon)
+                .map(|(k, t)| (g, k, t.len))
+        }) {
+            return shape(format!(
+                "group {g}, trajectory {k}: {len} states, beyond the horizon of {} steps",
+                self.horizon
+            ));
         }
         for (g, grp) in self.groups.iter().enumerate() {
             if grp.demos.is_empty() || grp.background.is_empty() {
@@ -257,13 +282,42 @@ fn batch(
     }
 }
 
+/// One trajectory's log-weight over the horizon: `(Σ_t r_t + (H − len)·r_last)/α − λ·len`,
+/// `r` its states' rewards (`len = r.len()` steps taken, `1 ≤ len ≤ H`): an ended
+/// trajectory holds its final state for the rest of the horizon, and the length penalty λ
+/// counts the steps taken (the paper's 0.01 per step; the held state takes no step).
+pub fn trajectory_log_weight(
+    r: impl ExactSizeIterator<Item = f64>,
+    horizon: usize,
+    alpha: f64,
+    length_penalty: f64,
+) -> f64 {
+    let len = r.len();
+    let (mut sum, mut last) = (0.0, 0.0);
+    for v in r {
+        sum += v;
+        last = v;
+    }
+    let held = horizon.saturating_sub(len) as f64;
+    (sum + held * last) / alpha - length_penalty * len as f64
+}
+
 /// Per-trajectory log-weights `f_j` from per-state rewards.
-fn log_weights(r: &[f32], trajs: &[(usize, bool, usize, usize)], cfg: &IrlConfig) -> Vec<f64> {
+fn log_weights(
+    r: &[f32],
+    trajs: &[(usize, bool, usize, usize)],
+    horizon: usize,
+    cfg: &IrlConfig,
+) -> Vec<f64> {
     trajs
         .iter()
         .map(|&(_, _, first, len)| {
-            let sum: f64 = r[first..first + len].iter().map(|&v| f64::from(v)).sum();
-            sum / cfg.alpha - cfg.length_penalty * len as f64
+            trajectory_log_weight(
+                r[first..first + len].iter().map(|&v| f64::from(v)),
+                horizon,
+                cfg.alpha,
+                cfg.length_penalty,
+            )
         })
         .collect()
 }
@@ -388,7 +442,7 @@ pub fn train(
         let r = tanh(mlp.forward(x)).mul_scalar(bound).reshape([n]);
         let r_host = host(r.clone());
         // 2.–3. log-weights, per-group estimates, ∂L/∂f
-        let f = log_weights(&r_host, &b.trajs, config);
+        let f = log_weights(&r_host, &b.trajs, data.horizon, config);
         let BatchLoss {
             loss,
             nll,
@@ -398,12 +452,14 @@ pub fn train(
         } = loss_and_coefficients(&f, &b.trajs, b.groups, config.demo_mixture_weight).ok_or_else(
             || AgentError::Shape(format!("iteration {it}: the reward became non-finite")),
         )?;
-        // 4. surrogate whose gradient is the MaxEnt gradient
+        // 4. surrogate whose gradient is the MaxEnt gradient (the final state of an ended
+        //    trajectory counts once per held step, as in `f`)
         let mut g = vec![0.0f32; n];
         let (mut rd, mut nd, mut rb, mut nb) = (0.0, 0usize, 0.0, 0usize);
         for (j, &(_, is_demo, first, len)) in b.trajs.iter().enumerate() {
-            let c = (coef[j] / config.alpha) as f32;
-            g[first..first + len].fill(c);
+            let c = coef[j] / config.alpha;
+            g[first..first + len].fill(c as f32);
+            g[first + len - 1] = (c * (1 + data.horizon - len) as f64) as f32;
             let s: f64 = r_host[first..first + len]
                 .iter()
                 .map(|&v| f64::from(v))
@@ -520,12 +576,17 @@ pub fn nll(net: &IrlRewardNet, data: &IrlData, config: &IrlConfig) -> Option<f64
             .map(|t| (t, true))
             .chain(grp.background.iter().map(|t| (t, false)))
         {
-            let sum: f64 = t
+            let r: Vec<f64> = t
                 .states
                 .chunks(data.dim)
                 .map(|s| f64::from(net.forward(s)))
-                .sum();
-            f.push(sum / config.alpha - config.length_penalty * t.len as f64);
+                .collect();
+            f.push(trajectory_log_weight(
+                r.into_iter(),
+                data.horizon,
+                config.alpha,
+                config.length_penalty,
+            ));
             is_demo.push(d);
         }
         let est = estimate_group(&f, &is_demo, config.demo_mixture_weight)?;
@@ -550,6 +611,7 @@ mod tests {
         let scale = vec![2.0, 0.5, 1.0, 3.0, 1.0];
         let data = IrlData {
             dim: 5,
+            horizon: 1,
             input_mask: vec![true, true, false, true, true],
             groups: Vec::new(),
             side: Some(Side::Left),
@@ -588,10 +650,119 @@ mod tests {
     }
 
     #[test]
+    fn a_constant_reward_cancels_whatever_the_lengths() {
+        // Trajectories of 3 and 7 steps on a horizon of 7: with r ≡ c the log-weights differ
+        // by the length penalty alone (−λ·Δlen), for any c; the held final state counts once
+        // per remaining step.
+        let (h, alpha, lambda) = (7, 0.1, 0.01);
+        for c in [-0.9, 0.0, 0.4] {
+            let short = trajectory_log_weight(std::iter::repeat_n(c, 3), h, alpha, lambda);
+            let long = trajectory_log_weight(std::iter::repeat_n(c, 7), h, alpha, lambda);
+            assert!(
+                (short - long - lambda * 4.0).abs() < 1e-9,
+                "c {c}: {short} vs {long}"
+            );
+        }
+        let f = trajectory_log_weight([0.1, -0.2, 0.5].into_iter(), 5, 0.5, 0.01);
+        let want = (0.1 - 0.2 + 0.5 * 3.0) / 0.5 - 0.01 * 3.0;
+        assert!((f - want).abs() < 1e-12, "{f} vs {want}");
+    }
+
+    #[test]
+    fn length_alone_does_not_separate() {
+        // Demonstrations and background visit the same 3 one-hot states uniformly at random;
+        // only their lengths differ (demonstrations end after 4 steps, background runs the
+        // horizon of 20). There is nothing to learn: the fit must leave the reward flat and
+        // the model's mass on the demonstrations near its share at the start. Scoring each
+        // trajectory on its own states only (no held final state), a constant negative
+        // reward favours the short demonstrations: the fit drives r to −bound and the
+        // demonstrations take all the mass (checked below with the unpadded weights).
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let mut traj = |len: usize| {
+            let states: Vec<Vec<f32>> = (0..len)
+                .map(|_| {
+                    let mut v = vec![0.0; 3];
+                    v[rng.random_range(0..3usize)] = 1.0;
+                    v
+                })
+                .collect();
+            Trajectory::from_states(&states)
+        };
+        let groups = (0..24)
+            .map(|_| Group {
+                demos: (0..4).map(|_| traj(4)).collect(),
+                background: (0..8).map(|_| traj(20)).collect(),
+            })
+            .collect();
+        let data = IrlData {
+            dim: 3,
+            horizon: 20,
+            input_mask: vec![true; 3],
+            groups,
+            side: None,
+            source: "length test".into(),
+        };
+        let cfg = IrlConfig {
+            iterations: 200,
+            lr: 3e-3,
+            alpha: 1.0,
+            hidden: vec![8, 8],
+            output_bound: 2.0,
+            log_every: 50,
+            ..IrlConfig::default()
+        };
+        let out = train(&data, &cfg, &mut |_| true).unwrap();
+        let r: Vec<f64> = (0..3)
+            .map(|k| {
+                let mut v = vec![0.0; 3];
+                v[k] = 1.0;
+                f64::from(out.net.forward(&v))
+            })
+            .collect();
+        let (first, last) = (&out.history[0], out.history.last().unwrap());
+        let spread =
+            r.iter().copied().fold(f64::MIN, f64::max) - r.iter().copied().fold(f64::MAX, f64::min);
+        assert!(spread < 0.3, "rewards {r:?} from length alone");
+        assert!(
+            last.demo_share < first.demo_share + 0.2 && last.demo_share < 0.8,
+            "the demonstrations took the mass: {} -> {}",
+            first.demo_share,
+            last.demo_share
+        );
+        // The unpadded weights on the fitted reward: a constant shift would separate them.
+        let unpadded = |shift: f64| {
+            let mut share = 0.0;
+            for g in &data.groups {
+                let f: Vec<f64> = g
+                    .demos
+                    .iter()
+                    .chain(&g.background)
+                    .map(|t| {
+                        let rs = t
+                            .states
+                            .chunks(3)
+                            .map(|s| f64::from(out.net.forward(s)) + shift);
+                        trajectory_log_weight(rs.clone(), t.len, cfg.alpha, cfg.length_penalty)
+                    })
+                    .collect();
+                let is_demo: Vec<bool> = (0..f.len()).map(|j| j < g.demos.len()).collect();
+                share += estimate_group(&f, &is_demo, 0.5).unwrap().demo_share;
+            }
+            share / data.groups.len() as f64
+        };
+        assert!(
+            unpadded(-1.0) > 0.99,
+            "without the held state, a constant −1 gives the demonstrations {}",
+            unpadded(-1.0)
+        );
+    }
+
+    #[test]
     fn bad_data_is_refused_with_its_place() {
         let t = Trajectory::from_states(&[vec![0.0, 1.0], vec![1.0, 0.0]]);
         let mut data = IrlData {
             dim: 2,
+            horizon: 2,
             input_mask: vec![true; 2],
             groups: vec![Group {
                 demos: vec![t.clone()],
@@ -611,8 +782,17 @@ mod tests {
             .unwrap_err()
             .to_string()
             .contains("trajectory 1"));
-        data.groups[0].background[0] = t;
+        data.groups[0].background[0] = t.clone();
         data.validate().unwrap();
+        data.groups[0]
+            .background
+            .push(Trajectory::from_states(&[vec![0.0; 2]; 3]));
+        assert!(data
+            .validate()
+            .unwrap_err()
+            .to_string()
+            .contains("beyond the horizon of 2"));
+        data.groups[0].background.pop();
         assert_eq!(data.counts(), (1, 1));
     }
 }
