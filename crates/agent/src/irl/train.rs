@@ -784,9 +784,11 @@ mod tests {
             .contains("trajectory 1"));
         data.groups[0].background[0] = t.clone();
         data.validate().unwrap();
-        data.groups[0]
-            .background
-            .push(Trajectory::from_states(&[vec![0.0; 2]; 3]));
+        data.groups[0].background.push(Trajectory::from_states(&[
+            vec![0.0; 2],
+            vec![0.0; 2],
+            vec![0.0; 2],
+        ]));
         assert!(data
             .validate()
             .unwrap_err()
