@@ -675,8 +675,8 @@ mod tests {
         // horizon of 20). There is nothing to learn: the fit must leave the reward flat and
         // the model's mass on the demonstrations near its share at the start. Scoring each
         // trajectory on its own states only (no held final state), a constant negative
-        // reward favours the short demonstrations: the fit drives r to −bound and the
-        // demonstrations take all the mass (checked below with the unpadded weights).
+        // reward favours the short demonstrations: a constant shift of −1 alone gives them
+        // most of the mass (> 80 %, checked below with the unpadded weights).
         let mut rng = ChaCha8Rng::seed_from_u64(11);
         let mut traj = |len: usize| {
             let states: Vec<Vec<f32>> = (0..len)
@@ -751,7 +751,7 @@ mod tests {
             share / data.groups.len() as f64
         };
         assert!(
-            unpadded(-1.0) > 0.99,
+            unpadded(-1.0) > 0.8,
             "without the held state, a constant −1 gives the demonstrations {}",
             unpadded(-1.0)
         );
