@@ -9,6 +9,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{AnatomyError, Result};
 use crate::mesh::TriMesh;
+use crate::targets::{place_targets, TargetSet};
 use crate::tree::{Artery, BranchId, Side, VesselTree};
 
 /// Version written into case files; readers accept files of this version.
@@ -29,11 +30,15 @@ pub struct Insertion {
     pub arc_mm: f64,
 }
 
-/// A navigation target: a centerline point in an MCA.
+/// A navigation target: a centerline point in the vessels of its [`TargetSet`] (the MCA
+/// for the paper's targets).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Target {
-    /// Which MCA.
+    /// Which side (reached from that side's insertion).
     pub side: Side,
+    /// Which set it belongs to ([`TargetSet::Mca`], the paper's, when a file omits it).
+    #[serde(default)]
+    pub set: TargetSet,
     /// The target point, mm (on the centerline).
     pub point_mm: DVec3,
     /// The branch that holds it.
@@ -70,7 +75,8 @@ pub struct Case {
     pub tree: VesselTree,
     /// Insertion points, at most one per side.
     pub insertions: Vec<Insertion>,
-    /// Targets: ten per MCA side in built-in cases.
+    /// Targets, grouped by side and set: in built-in and generated cases ten per side of each
+    /// set the anatomy holds room for (always ten of [`TargetSet::Mca`]).
     pub targets: Vec<Target>,
     /// Optional lumen wall surface (imported meshes); when present, lumen queries use it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -83,9 +89,17 @@ impl Case {
         self.insertions.iter().find(|i| i.side == side)
     }
 
-    /// The targets on `side`, in order along the MCA.
+    /// The paper's MCA targets on `side` ([`TargetSet::Mca`]), in order along the MCA.
     pub fn targets_on(&self, side: Side) -> Vec<&Target> {
-        self.targets.iter().filter(|t| t.side == side).collect()
+        self.targets_in(side, TargetSet::Mca)
+    }
+
+    /// The targets of `set` on `side`, in order (increasing path distance for placed ones).
+    pub fn targets_in(&self, side: Side, set: TargetSet) -> Vec<&Target> {
+        self.targets
+            .iter()
+            .filter(|t| t.side == side && t.set == set)
+            .collect()
     }
 
     /// Sides that have both an insertion point and at least one target.
@@ -222,24 +236,13 @@ pub fn standard_insertion(tree: &VesselTree, side: Side) -> Option<Insertion> {
     })
 }
 
-/// The standard target set on `side`: [`TARGETS_PER_SIDE`] centerline points along the M1,
-/// evenly spaced in arc length from a quarter of its length to its distal end (so that
-/// reaching the ICA terminus alone never counts as success). Empty without a labelled M1.
+/// The standard targets on `side`: each [`TargetSet`] in [`TargetSet::ALL`] order, placed
+/// by [`place_targets`] (up to [`TARGETS_PER_SIDE`] each, admissible under the default
+/// [`crate::TargetRule`], i.e. also under the paper's height/width augmentation). The paper's
+/// MCA set comes first; a set whose vessels are missing on `side` contributes nothing.
 pub fn standard_targets(tree: &VesselTree, side: Side) -> Vec<Target> {
-    let Some(branch) = tree.find_one(Artery::M1, side) else {
-        return Vec::new();
-    };
-    let b = &tree.branches[branch];
-    let len = b.length_mm();
-    (0..TARGETS_PER_SIDE)
-        .map(|i| {
-            let arc_mm = len * (0.25 + 0.75 * i as f64 / (TARGETS_PER_SIDE - 1) as f64);
-            Target {
-                side,
-                point_mm: b.sample(arc_mm).0,
-                branch,
-                arc_mm,
-            }
-        })
+    TargetSet::ALL
+        .into_iter()
+        .flat_map(|set| place_targets(tree, side, set))
         .collect()
 }

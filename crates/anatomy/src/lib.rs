@@ -25,6 +25,7 @@ mod mesh;
 mod morphometry;
 mod paths;
 pub mod render;
+mod targets;
 mod tree;
 
 pub use augment::{augment, augment_factors, scale, scale_center};
@@ -59,6 +60,11 @@ pub use morphometry::{
 };
 pub use paths::{CenterlinePath, DistanceField, PathGraph};
 pub use render::{render_case, Projection, RenderOptions};
+pub use targets::{
+    check_targets, m2_trunks, place_targets, place_targets_with, TargetRule, TargetSet,
+    TargetViolation, CANDIDATE_STEP_MM, MIN_AUGMENT_SCALE, PLACEMENT_MARGIN_MM,
+    SUCCESS_RADIUS_MM, TARGET_SPACING_MM,
+};
 pub use tree::{
     Artery, Branch, BranchEnd, BranchId, IcaSegment, Joint, Label, SegmentMark, Side, VesselTree,
 };

@@ -117,6 +117,12 @@ pub enum TargetsArg {
     All,
     /// A comma-separated list of target indices 0–9.
     Indices(Vec<usize>),
+    /// `m2-superior`: beyond the paper, the ten targets on the superior M2 trunk.
+    M2Superior,
+    /// `m2-inferior`: beyond the paper, the ten targets on the inferior M2 trunk.
+    M2Inferior,
+    /// `aca`: beyond the paper, the ten targets along the A1 and A2.
+    Aca,
 }
 
 impl TargetsArg {
@@ -138,17 +144,24 @@ impl TargetsArg {
             TargetsArg::Exp1Train => TargetSubset::Experiment1Train,
             TargetsArg::All => TargetSubset::All,
             TargetsArg::Indices(ix) => TargetSubset::Indices(ix.clone()),
+            TargetsArg::M2Superior => TargetSubset::M2Superior,
+            TargetsArg::M2Inferior => TargetSubset::M2Inferior,
+            TargetsArg::Aca => TargetSubset::Aca,
         }
     }
 }
 
-/// Parse `--targets`: `exp1`, `exp1-train`, `exp1-eval`, `all`, or indices like `1,3,5`.
+/// Parse `--targets`: `exp1`, `exp1-train`, `exp1-eval`, `all`, indices like `1,3,5`, or a
+/// beyond-paper set `m2-superior`, `m2-inferior`, `aca`.
 pub fn parse_targets(s: &str) -> Result<TargetsArg, String> {
     let t = match s.trim() {
         "exp1" => TargetsArg::Exp1,
         "exp1-train" => TargetsArg::Exp1Train,
         "exp1-eval" => TargetsArg::Exp1Eval,
         "all" => TargetsArg::All,
+        "m2-superior" => TargetsArg::M2Superior,
+        "m2-inferior" => TargetsArg::M2Inferior,
+        "aca" => TargetsArg::Aca,
         list => {
             let ix = list
                 .split(',')
@@ -156,7 +169,7 @@ pub fn parse_targets(s: &str) -> Result<TargetsArg, String> {
                 .collect::<Result<Vec<_>, _>>()
                 .map_err(|_| {
                     format!(
-                        "unknown targets '{s}' (exp1, exp1-train, exp1-eval, all, or indices like 1,3,5)"
+                        "unknown targets '{s}' (exp1, exp1-train, exp1-eval, all, indices like 1,3,5, m2-superior, m2-inferior or aca)"
                     )
                 })?;
             TargetsArg::Indices(ix)

@@ -61,7 +61,8 @@ pub struct Args {
     #[arg(long, hide = true)]
     pub config: Option<PathBuf>,
     /// Targets: `exp1` or `exp1-eval` (1, 3, 5, 7, 9), `exp1-train` (0, 2, 4, 6, 8), `all`,
-    /// or indices like `1,3,5`.
+    /// indices like `1,3,5`, or a beyond-paper target set: `m2-superior`, `m2-inferior`
+    /// (ten points on that M2 trunk), `aca` (ten along the A1 and A2).
     #[arg(long, value_parser = parse_targets)]
     pub targets: Option<TargetsArg>,
     /// Base seed (initial rotations and controller randomness). Default: 0, or the run's

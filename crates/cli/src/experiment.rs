@@ -257,8 +257,12 @@ const TEST_HEADER: &str = "| pair | metric | n | mean difference | t | df | p | 
 
 /// The target subset as its indices per side.
 fn targets_text(t: &env::TargetSubset) -> String {
+    let set = match t.set() {
+        anatomy::TargetSet::Mca => String::new(),
+        other => format!(" {other}"),
+    };
     match t.indices() {
-        Ok(ix) => format!("{ix:?} of each side"),
+        Ok(ix) => format!("{ix:?}{set} of each side"),
         Err(_) => format!("{t:?}"),
     }
 }

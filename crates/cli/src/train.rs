@@ -74,9 +74,9 @@ pub struct TrainArgs {
     #[arg(long, value_delimiter = ',', conflicts_with = "resume")]
     pub cases: Vec<String>,
     /// Targets of the navigation task: `exp1` (train on targets 0, 2, 4, 6, 8 of each side,
-    /// evaluate on 1, 3, 5, 7, 9), `all`, `exp1-train`, `exp1-eval` or indices like
-    /// `1,3,5` (train and evaluate on those). Default: the task file's targets for both, or
-    /// exp1.
+    /// evaluate on 1, 3, 5, 7, 9), `all`, `exp1-train`, `exp1-eval`, indices like
+    /// `1,3,5`, or a beyond-paper target set `m2-superior`, `m2-inferior`, `aca` (train and
+    /// evaluate on those). Default: the task file's targets for both, or exp1.
     #[arg(long, value_parser = parse_targets, conflicts_with = "resume")]
     pub targets: Option<TargetsArg>,
     /// Reward of the navigation task (r1 … r6; r2, r3, r5, r6 need a reward model).

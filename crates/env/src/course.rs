@@ -347,6 +347,7 @@ pub(crate) mod tests {
     pub(crate) fn t_target(arc_mm: f64) -> Target {
         Target {
             side: Side::Left,
+            set: anatomy::TargetSet::Mca,
             point_mm: DVec3::new(arc_mm, 0.0, 100.0),
             branch: 1,
             arc_mm,

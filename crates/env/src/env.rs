@@ -97,19 +97,16 @@ impl<S: Simulator> Env<S> {
                 .sides
                 .iter()
                 .copied()
-                .filter(|&s| {
-                    cd.case.insertion(s).is_some()
-                        && target_indices
-                            .iter()
-                            .all(|&i| i < cd.case.targets_on(s).len())
-                })
+                .filter(|&s| cd.case.insertion(s).is_some() && params.targets.fits(&cd.case, s))
                 .collect();
             if sides.is_empty() {
                 return Err(EnvError::Case {
                     case: cd.case.name.clone(),
                     message: format!(
-                        "no configured side ({:?}) has an insertion point and targets {:?}",
-                        params.sides, target_indices
+                        "no configured side ({:?}) has an insertion point and {} targets {:?}",
+                        params.sides,
+                        params.targets.set(),
+                        target_indices
                     ),
                 });
             }
@@ -242,14 +239,18 @@ impl<S: Simulator> Env<S> {
                 case: name.clone(),
                 message: format!("no insertion point on side {:?}", spec.side),
             })?;
+        let set = self.params.targets.set();
         let target = *case
             .case
-            .targets_on(spec.side)
+            .targets_in(spec.side, set)
             .get(spec.target_index)
             .copied()
             .ok_or_else(|| EnvError::Case {
                 case: name.clone(),
-                message: format!("no target {} on side {:?}", spec.target_index, spec.side),
+                message: format!(
+                    "no {set} target {} on side {:?}",
+                    spec.target_index, spec.side
+                ),
             })?;
         let course = Course::new(&case.centerlines, &insertion, &target);
         let start = DeviceStart {

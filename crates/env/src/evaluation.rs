@@ -101,12 +101,16 @@ pub fn episode_spec(
         .sides
         .iter()
         .copied()
-        .filter(|s| case.insertion(*s).is_some())
+        .filter(|s| case.insertion(*s).is_some() && params.targets.fits(case, *s))
         .collect();
     if sides.is_empty() {
         return Err(EnvError::Case {
             case: case.name.clone(),
-            message: "no insertion point on the configured sides".into(),
+            message: format!(
+                "no configured side has an insertion point and the {} targets {:?}",
+                params.targets.set(),
+                params.targets.indices()?
+            ),
         });
     }
     let targets = params.targets.indices()?;

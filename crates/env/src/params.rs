@@ -6,7 +6,7 @@
 //! paper's value); files are read with `deny_unknown_fields`, so a misspelt key is an
 //! error instead of a silently ignored setting.
 
-use anatomy::{Side, BUILTIN_NAMES, TARGETS_PER_SIDE};
+use anatomy::{Side, TargetSet, BUILTIN_NAMES, TARGETS_PER_SIDE};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{EnvError, Result};
@@ -276,7 +276,9 @@ impl AugmentParams {
     }
 }
 
-/// Which of the ten targets per side (index 0 = most proximal along the M1) may be drawn.
+/// Which targets may be drawn: which of the paper's ten MCA targets per side (index 0 = most
+/// proximal along the M1), or one of the beyond-paper target sets (`anatomy::TargetSet`,
+/// `docs/anatomy.md`). A side is used only when it holds every index of the subset.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum TargetSubset {
@@ -289,13 +291,42 @@ pub enum TargetSubset {
     Experiment1Eval,
     /// Explicit indices in 0..10, each at most once.
     Indices(Vec<usize>),
+    /// Beyond the paper: the ten targets on the superior M2 trunk, clear of the M1 and the
+    /// inferior trunk (`anatomy::TargetSet::M2Superior`).
+    M2Superior,
+    /// Beyond the paper: the ten targets on the inferior M2 trunk.
+    M2Inferior,
+    /// Beyond the paper: the ten targets along the A1 and A2 (`anatomy::TargetSet::Aca`).
+    Aca,
 }
 
 impl TargetSubset {
-    /// The target indices this subset allows, ascending.
+    /// The target set the indices refer to.
+    pub fn set(&self) -> TargetSet {
+        match self {
+            TargetSubset::All
+            | TargetSubset::Experiment1Train
+            | TargetSubset::Experiment1Eval
+            | TargetSubset::Indices(_) => TargetSet::Mca,
+            TargetSubset::M2Superior => TargetSet::M2Superior,
+            TargetSubset::M2Inferior => TargetSet::M2Inferior,
+            TargetSubset::Aca => TargetSet::Aca,
+        }
+    }
+
+    /// True when `side` of `case` holds every target this subset allows.
+    pub fn fits(&self, case: &anatomy::Case, side: Side) -> bool {
+        let n = case.targets_in(side, self.set()).len();
+        self.indices().is_ok_and(|ix| ix.iter().all(|&i| i < n))
+    }
+
+    /// The target indices (within [`TargetSubset::set`]) this subset allows, ascending.
     pub fn indices(&self) -> Result<Vec<usize>> {
         let v: Vec<usize> = match self {
-            TargetSubset::All => (0..TARGETS_PER_SIDE).collect(),
+            TargetSubset::All
+            | TargetSubset::M2Superior
+            | TargetSubset::M2Inferior
+            | TargetSubset::Aca => (0..TARGETS_PER_SIDE).collect(),
             TargetSubset::Experiment1Train => (0..TARGETS_PER_SIDE).step_by(2).collect(),
             TargetSubset::Experiment1Eval => (1..TARGETS_PER_SIDE).step_by(2).collect(),
             TargetSubset::Indices(ix) => {

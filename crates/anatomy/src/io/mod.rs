@@ -176,6 +176,7 @@ pub fn build_case(
             ));
         }
     }
+    target_warnings(&tree, &insertions, &targets, &mut report.warnings);
     if insertions.is_empty() {
         report
             .warnings
@@ -199,6 +200,56 @@ pub fn build_case(
         other => other,
     })?;
     Ok((case, report))
+}
+
+/// Import warnings about targets: a navigable side with fewer than [`TARGETS_PER_SIDE`] MCA
+/// targets (a short M1 and M2s; the experiment-1 split then has fewer per half), and any
+/// target, placed or given in the side file, that breaks the target rule
+/// ([`crate::check_targets`]: its success sphere touches another vessel's lumen, also under
+/// the 0.7–1.3 height/width augmentation).
+fn target_warnings(
+    tree: &crate::VesselTree,
+    insertions: &[crate::Insertion],
+    targets: &[crate::Target],
+    warnings: &mut Vec<String>,
+) {
+    use crate::{TargetSet, TARGETS_PER_SIDE};
+    for ins in insertions {
+        let n = targets
+            .iter()
+            .filter(|t| t.side == ins.side && t.set == TargetSet::Mca)
+            .count();
+        if n > 0 && n < TARGETS_PER_SIDE {
+            warnings.push(format!(
+                "side {}: only {n} of {TARGETS_PER_SIDE} MCA targets fit where the 5 mm success sphere touches no other lumen (short M1 and M2s); target indices {n}..{} do not exist on this side",
+                ins.side.letter(),
+                TARGETS_PER_SIDE - 1
+            ));
+        }
+    }
+    // The rule only reads the tree and the targets.
+    let probe = Case {
+        format_version: CASE_FORMAT_VERSION,
+        name: String::new(),
+        provenance: Provenance::default(),
+        tree: tree.clone(),
+        insertions: Vec::new(),
+        targets: targets.to_vec(),
+        wall_mesh: None,
+    };
+    for v in crate::check_targets(&probe, &crate::TargetRule::default()) {
+        let t = &targets[v.index];
+        warnings.push(format!(
+            "target {} ({} {}, '{}' at {:.1} mm): its 5 mm success sphere reaches the lumen of '{}' ({:.1} mm from its wall at the 0.7 augmentation corner), so a tip there scores without entering the target's vessel",
+            v.index,
+            t.side.letter(),
+            t.set,
+            tree.branches[t.branch].name,
+            t.arc_mm,
+            tree.branches[v.branch].name,
+            v.wall_distance_mm
+        ));
+    }
 }
 
 /// Check a curve's points and radii; `loc(i, is_radius)` names point `i` in the file.

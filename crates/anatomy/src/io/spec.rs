@@ -10,7 +10,8 @@ use std::path::{Path, PathBuf};
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
-use crate::case::{standard_insertion, standard_targets, Insertion, Target};
+use crate::case::{standard_insertion, Insertion, Target};
+use crate::targets::{m2_trunks, place_targets, TargetSet};
 use crate::error::{AnatomyError, Result};
 use crate::tree::{Artery, Label, Side, VesselTree};
 
@@ -45,7 +46,8 @@ pub struct ImportSpec {
     /// each side with a labelled ICA).
     #[serde(default, rename = "insertion")]
     pub insertions: Vec<InsertionSpec>,
-    /// Explicit targets, `[[target]]` tables; a side with any replaces its standard ten.
+    /// Explicit targets, `[[target]]` tables; those of one side and set replace that side's
+    /// standard targets of that set.
     #[serde(default, rename = "target")]
     pub targets: Vec<TargetSpec>,
     /// The file this spec was read from (set by [`ImportSpec::load`]; names it in errors).
@@ -113,7 +115,11 @@ pub struct InsertionSpec {
 pub struct TargetSpec {
     /// "right" or "left".
     pub side: Side,
-    /// Branch (final name); default the M1 on `side`.
+    /// The target set: "mca" (default, the paper's), "m2_superior", "m2_inferior" or "aca".
+    #[serde(default)]
+    pub set: TargetSet,
+    /// Branch (final name); default the set's first branch on `side` (the M1 for "mca",
+    /// the trunk for an M2 set, the A1 for "aca").
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub branch: Option<String>,
     /// Arc length from the branch start, mm.
@@ -407,8 +413,8 @@ pub(crate) fn resolve_insertions(
     Ok(out)
 }
 
-/// Targets for the assembled tree: the spec's on sides that have any, else the standard ten
-/// along each labelled M1.
+/// Targets for the assembled tree: per side and [`TargetSet`], the spec's where it gives any,
+/// else the standard ones ([`place_targets`]).
 pub(crate) fn resolve_targets(
     tree: &VesselTree,
     spec: &ImportSpec,
@@ -417,52 +423,75 @@ pub(crate) fn resolve_targets(
     let origin = spec.source.as_deref().unwrap_or(origin);
     let mut out = Vec::new();
     for side in Side::BOTH {
-        let given: Vec<(usize, &TargetSpec)> = spec
-            .targets
-            .iter()
-            .enumerate()
-            .filter(|(_, t)| t.side == side)
-            .collect();
-        if given.is_empty() {
-            out.extend(standard_targets(tree, side));
-            continue;
-        }
-        for (k, t) in given {
-            let loc = format!("target[{k}]");
-            let Some(bi) = pick_branch(tree, t.branch.as_deref(), Artery::M1, side, origin, &loc)?
-            else {
-                return Err(AnatomyError::format(
-                    origin,
-                    loc,
-                    format!("no M1 labelled on side {side:?}: label one or name a branch"),
-                ));
-            };
-            let b = &tree.branches[bi];
-            let len = b.length_mm();
-            let arc_mm = match (t.arc_mm, t.point_mm) {
-                (Some(a), _) => a,
-                (None, Some(p)) => project_arc(&b.points_mm, DVec3::from_array(p)),
-                (None, None) => {
-                    return Err(AnatomyError::format(origin, loc, "give arc_mm or point_mm"))
-                }
-            };
-            if arc_mm > len {
-                return Err(AnatomyError::format(
-                    origin,
-                    loc,
-                    format!(
-                        "arc {arc_mm:.1} mm is beyond the end of '{}' ({len:.1} mm)",
-                        b.name
-                    ),
-                ));
+        for set in TargetSet::ALL {
+            let given: Vec<(usize, &TargetSpec)> = spec
+                .targets
+                .iter()
+                .enumerate()
+                .filter(|(_, t)| t.side == side && t.set == set)
+                .collect();
+            if given.is_empty() {
+                out.extend(place_targets(tree, side, set));
+                continue;
             }
-            out.push(Target {
-                side,
-                point_mm: b.sample(arc_mm).0,
-                branch: bi,
-                arc_mm,
-            });
+            for (k, t) in given {
+                out.push(explicit_target(tree, t, origin, &format!("target[{k}]"))?);
+            }
         }
     }
     Ok(out)
+}
+
+/// The set's default branch for an explicit target on `side`.
+fn default_target_branch(tree: &VesselTree, set: TargetSet, side: Side) -> Option<usize> {
+    let trunks = m2_trunks(tree, side);
+    match set {
+        TargetSet::Mca => tree.find_one(Artery::M1, side),
+        TargetSet::M2Superior if trunks.len() >= 2 => trunks.first().copied(),
+        TargetSet::M2Inferior if trunks.len() >= 2 => trunks.last().copied(),
+        TargetSet::M2Superior | TargetSet::M2Inferior => None,
+        TargetSet::Aca => tree.find_one(Artery::A1, side),
+    }
+}
+
+fn explicit_target(tree: &VesselTree, t: &TargetSpec, origin: &Path, loc: &str) -> Result<Target> {
+    let side = t.side;
+    let bi = match &t.branch {
+        Some(n) => pick_branch(tree, Some(n), Artery::M1, side, origin, loc)?,
+        None => default_target_branch(tree, t.set, side),
+    };
+    let Some(bi) = bi else {
+        return Err(AnatomyError::format(
+            origin,
+            loc,
+            format!(
+                "no default branch for set '{}' on side {side:?} (label an M1, two M2 trunks or an A1), or name a branch",
+                t.set
+            ),
+        ));
+    };
+    let b = &tree.branches[bi];
+    let len = b.length_mm();
+    let arc_mm = match (t.arc_mm, t.point_mm) {
+        (Some(a), _) => a,
+        (None, Some(p)) => project_arc(&b.points_mm, DVec3::from_array(p)),
+        (None, None) => return Err(AnatomyError::format(origin, loc, "give arc_mm or point_mm")),
+    };
+    if arc_mm > len {
+        return Err(AnatomyError::format(
+            origin,
+            loc,
+            format!(
+                "arc {arc_mm:.1} mm is beyond the end of '{}' ({len:.1} mm)",
+                b.name
+            ),
+        ));
+    }
+    Ok(Target {
+        side,
+        set: t.set,
+        point_mm: b.sample(arc_mm).0,
+        branch: bi,
+        arc_mm,
+    })
 }

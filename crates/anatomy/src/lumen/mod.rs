@@ -32,4 +32,5 @@ pub use case_lumen::CaseLumen;
 pub use centerline::{CenterlineIndex, CenterlineLocation};
 pub use grid::GridStats;
 pub use mesh_sdf::MeshLumen;
+pub(crate) use tube::RoundCone;
 pub use tube::{brute_force_wall, TubeLumen, TubeLumenParams};
