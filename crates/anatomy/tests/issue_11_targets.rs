@@ -204,8 +204,15 @@ fn check_case(case: &Case) {
                     let a = path_mm(case, ts[i - 1]);
                     let b = path_mm(case, t);
                     assert!(a <= b, "{who} {side:?} {set}: target {i} at {b} mm before {a} mm");
+                    // At least the spacing apart: along the branch on one branch, in
+                    // space across branches.
                     for o in &ts[..i] {
-                        assert!(o.point_mm.distance(t.point_mm) >= TARGET_SPACING_MM - 1e-6);
+                        let apart = if o.branch == t.branch {
+                            (o.arc_mm - t.arc_mm).abs()
+                        } else {
+                            o.point_mm.distance(t.point_mm)
+                        };
+                        assert!(apart >= TARGET_SPACING_MM - 1e-6, "{who} {side:?} {set}: {o:?} {t:?}");
                     }
                 }
             }

@@ -196,6 +196,21 @@ mod tests {
     use super::*;
 
     #[test]
+    fn beyond_paper_target_sets_parse() {
+        for (text, sub) in [
+            ("m2-superior", TargetSubset::M2Superior),
+            ("m2-inferior", TargetSubset::M2Inferior),
+            ("aca", TargetSubset::Aca),
+        ] {
+            let t = parse_targets(text).unwrap();
+            assert_eq!(t.evaluated(), sub);
+            assert_eq!(t.train_and_eval(), (sub.clone(), sub));
+        }
+        let e = parse_targets("m2").unwrap_err();
+        assert!(e.contains("m2-superior") && e.contains("aca"), "{e}");
+    }
+
+    #[test]
     fn targets_parse_to_the_same_subsets_on_train_and_eval() {
         assert_eq!(
             parse_targets("exp1").unwrap().train_and_eval(),

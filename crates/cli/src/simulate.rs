@@ -466,6 +466,13 @@ impl Layout {
         let zoom_w = ((w - full_w) / 2.0).floor();
         let h = (zoom_w + header_px).round();
         let mut base = Canvas::new(w as u32, h as u32, Rgb::WHITE)?;
+        // The paper's MCA targets (the other sets would crowd the picture).
+        let mca: Vec<anatomy::Target> = case
+            .targets
+            .iter()
+            .filter(|t| t.set == anatomy::TargetSet::Mca)
+            .copied()
+            .collect();
         let ap = Projection::anterior_posterior();
         let lat = Projection::lateral();
         let (lo, hi) = projected_bounds(&case.tree, &ap);
@@ -505,7 +512,7 @@ impl Layout {
         for (k, panel) in panels.iter().enumerate() {
             base.set_clip(Some(panel.rect));
             draw_lumen(&mut base, panel, &case.tree, &style);
-            draw_targets(&mut base, panel, &case.targets);
+            draw_targets(&mut base, panel, &mca);
             base.set_clip(None);
             let name = ["AP (whole case)", "AP (zoom)", "lateral (zoom)"][k];
             base.text([panel.rect.x0 + 6.0, panel.rect.y0 + 4.0], name, &label);

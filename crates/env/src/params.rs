@@ -405,6 +405,30 @@ mod tests {
     }
 
     #[test]
+    fn beyond_paper_target_sets_parse_and_select_their_set() {
+        for (text, sub, set) in [
+            ("m2_superior", TargetSubset::M2Superior, TargetSet::M2Superior),
+            ("m2_inferior", TargetSubset::M2Inferior, TargetSet::M2Inferior),
+            ("aca", TargetSubset::Aca, TargetSet::Aca),
+        ] {
+            let p = EnvParams::from_toml(&format!("targets = \"{text}\"\n")).unwrap();
+            assert_eq!(p.targets, sub);
+            assert_eq!(sub.set(), set);
+            assert_eq!(sub.indices().unwrap(), (0..TARGETS_PER_SIDE).collect::<Vec<_>>());
+            assert_eq!(EnvParams::from_toml(&p.to_toml()).unwrap(), p);
+        }
+        assert_eq!(TargetSubset::Experiment1Train.set(), TargetSet::Mca);
+        assert!(EnvParams::from_toml("targets = \"m2_sup\"\n").is_err());
+        // A side is used only when it holds the whole subset: vasc05's left superior M2
+        // trunk has room for fewer than ten targets, its right one for ten.
+        let case = anatomy::builtin_case("vasc05").unwrap();
+        assert!(TargetSubset::M2Superior.fits(&case, Side::Right));
+        assert!(!TargetSubset::M2Superior.fits(&case, Side::Left));
+        assert!(TargetSubset::Aca.fits(&case, Side::Left));
+        assert!(TargetSubset::All.fits(&case, Side::Left));
+    }
+
+    #[test]
     fn toml_round_trips_and_rejects_unknown_keys() {
         let p = EnvParams {
             targets: TargetSubset::Indices(vec![1, 4]),

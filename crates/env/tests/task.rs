@@ -3,14 +3,14 @@
 //! The case is a hand-made left-side T junction: a straight ICA up the z axis (0 → 100 mm,
 //! radius 2 mm), the M1 going +x from its top (40 mm), the A1 going −x (30 mm), and the
 //! ophthalmic artery leaving the ICA at z = 60 mm toward −y (10 mm). The insertion point is
-//! the standard one, 20 mm up the ICA; the ten targets are the standard ones along the M1
-//! (arc 10 mm … 40 mm). A full push advances a device 40 / 7.5 = 16/3 mm per step.
+//! the standard one, 20 mm up the ICA; the ten targets are the paper's placement along the
+//! M1, from a quarter of its length to its end (arc 10 mm … 40 mm). A full push advances a device 40 / 7.5 = 16/3 mm per step.
 
 use std::sync::Arc;
 
 use anatomy::{
-    standard_insertion, standard_targets, Artery, Branch, BranchEnd, Case, Joint, Label,
-    Provenance, Side, VesselTree, CASE_FORMAT_VERSION,
+    standard_insertion, Artery, Branch, BranchEnd, Case, Joint, Label, Provenance, Side, Target,
+    TargetSet, VesselTree, CASE_FORMAT_VERSION, TARGETS_PER_SIDE,
 };
 use env::{
     run_episode, summarise, CaseSet, Controller, DemoWriter, Env, EnvError, EnvParams, EpisodeSpec,
@@ -25,6 +25,27 @@ const TOP: DVec3 = DVec3::new(0.0, 0.0, 100.0);
 
 fn line(a: DVec3, b: DVec3, n: usize) -> Vec<DVec3> {
     (0..=n).map(|i| a.lerp(b, i as f64 / n as f64)).collect()
+}
+
+/// Ten targets on the M1 from a quarter of its length to its end (10, 13.3, …, 40 mm): the
+/// hand-computed rewards below are for these; `anatomy::standard_targets` (the target rule)
+/// would start at 10.25 mm here.
+fn quarter_targets(tree: &VesselTree) -> Vec<Target> {
+    let m1 = tree.find_one(Artery::M1, Side::Left).unwrap();
+    let b = &tree.branches[m1];
+    let len = b.length_mm();
+    (0..TARGETS_PER_SIDE)
+        .map(|i| {
+            let arc_mm = len * (0.25 + 0.75 * i as f64 / (TARGETS_PER_SIDE - 1) as f64);
+            Target {
+                side: Side::Left,
+                set: TargetSet::Mca,
+                point_mm: b.sample(arc_mm).0,
+                branch: m1,
+                arc_mm,
+            }
+        })
+        .collect()
 }
 
 fn t_case() -> Case {
@@ -71,7 +92,7 @@ fn t_case() -> Case {
         name: "tjunction".into(),
         provenance: Provenance::default(),
         insertions: vec![standard_insertion(&tree, Side::Left).unwrap()],
-        targets: standard_targets(&tree, Side::Left),
+        targets: quarter_targets(&tree),
         tree,
         wall_mesh: None,
     }

@@ -461,11 +461,16 @@ fn explicit_target(tree: &VesselTree, t: &TargetSpec, origin: &Path, loc: &str) 
         None => default_target_branch(tree, t.set, side),
     };
     let Some(bi) = bi else {
+        let what = match t.set {
+            TargetSet::Mca => "no M1",
+            TargetSet::M2Superior | TargetSet::M2Inferior => "not two M2 trunks",
+            TargetSet::Aca => "no A1",
+        };
         return Err(AnatomyError::format(
             origin,
             loc,
             format!(
-                "no default branch for set '{}' on side {side:?} (label an M1, two M2 trunks or an A1), or name a branch",
+                "{what} labelled on side {side:?} for target set '{}': label one or name a branch",
                 t.set
             ),
         ));

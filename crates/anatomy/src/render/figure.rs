@@ -192,6 +192,13 @@ pub fn render_case(case: &Case, opts: &RenderOptions) -> Result<Figure> {
         .collect();
 
     let text = |size: f64, colour: Rgb| TextStyle::new(size, colour).halo(opts.background);
+    // The paper's MCA targets (the other sets would crowd the numbering).
+    let mca_targets: Vec<Target> = case
+        .targets
+        .iter()
+        .filter(|t| t.set == crate::targets::TargetSet::Mca)
+        .copied()
+        .collect();
     let mut footers = Vec::new();
     for (i, panel) in panels.iter().enumerate() {
         canvas.clear_reserved();
@@ -201,7 +208,7 @@ pub fn render_case(case: &Case, opts: &RenderOptions) -> Result<Figure> {
             for ins in &case.insertions {
                 draw_insertion(&mut canvas, panel, ins);
             }
-            draw_targets(&mut canvas, panel, &case.targets);
+            draw_targets(&mut canvas, panel, &mca_targets);
         }
         if opts.branch_labels {
             draw_branch_labels(&mut canvas, panel, &case.tree, &text(label_px, Rgb::BLACK));
@@ -222,7 +229,7 @@ pub fn render_case(case: &Case, opts: &RenderOptions) -> Result<Figure> {
             draw_target_numbers(
                 &mut canvas,
                 panel,
-                &case.targets,
+                &mca_targets,
                 &case.tree,
                 &text(small_px, Rgb::BLACK),
             );
