@@ -2,7 +2,7 @@
 //! M1 from a quarter of its length) and of the current placement touch another lumen, and
 //! where the current targets lie.
 //!
-//! `cargo run --release -p anatomy --example target_rule`
+//! `cargo build --workspace --release --example target_rule && target/release/examples/target_rule`
 
 use anatomy::{
     builtin_case, check_targets, Artery, Case, Side, Target, TargetRule, TargetSet, BUILTIN_NAMES,
@@ -34,7 +34,11 @@ fn quarter_targets(case: &Case) -> Vec<Target> {
 
 fn main() {
     if let Some(a) = std::env::args().nth(1) {
-        let side = if std::env::args().nth(2).as_deref() == Some("L") { Side::Left } else { Side::Right };
+        let side = if std::env::args().nth(2).as_deref() == Some("L") {
+            Side::Left
+        } else {
+            Side::Right
+        };
         let set: TargetSet = std::env::args().nth(3).unwrap().parse().unwrap();
         debug(&a, side, set);
         return;
@@ -59,7 +63,14 @@ fn main() {
             .collect();
         hit.sort();
         hit.dedup();
-        print!("{name}: before {} (x0.7: {}) [{}]; after {}/{}", o1.len(), o7.len(), hit.join(","), n1.len(), n7.len());
+        print!(
+            "{name}: before {} (x0.7: {}) [{}]; after {}/{}",
+            o1.len(),
+            o7.len(),
+            hit.join(","),
+            n1.len(),
+            n7.len()
+        );
         for side in Side::BOTH {
             for set in TargetSet::ALL {
                 let t = case.targets_in(side, set);
@@ -68,7 +79,10 @@ fn main() {
                     continue;
                 }
                 let names: Vec<&str> = {
-                    let mut v: Vec<&str> = t.iter().map(|x| case.tree.branches[x.branch].name.as_str()).collect();
+                    let mut v: Vec<&str> = t
+                        .iter()
+                        .map(|x| case.tree.branches[x.branch].name.as_str())
+                        .collect();
                     v.dedup();
                     v
                 };
@@ -88,19 +102,47 @@ fn main() {
     println!("before: {old1}/{n_old} violate (unaugmented), {old7} at the 0.7 corner; after: {new1} / {new7}");
 }
 
-#[allow(dead_code)]
+/// `target_rule CASE R|L SET`: the nearest other lumen along the set's first branch, per mm.
 fn debug(name: &str, side: Side, set: TargetSet) {
     let case = builtin_case(name).unwrap();
     let own = set.own_branches(&case.tree, side);
-    let b = case.targets_in(side, set).first().map(|t| t.branch).unwrap();
+    let b = case
+        .targets_in(side, set)
+        .first()
+        .map(|t| t.branch)
+        .unwrap();
     let br = &case.tree.branches[b];
     let mut arc = 0.0;
     while arc < br.length_mm() {
         let mut c = case.clone();
-        c.targets = vec![Target { side, set, point_mm: br.sample(arc).0, branch: b, arc_mm: arc }];
-        let v1 = check_targets(&c, &TargetRule { radius_mm: 100.0, min_scale: 1.0 });
-        let v7 = check_targets(&c, &TargetRule { radius_mm: 100.0, min_scale: 0.7 });
-        println!("{arc:5.1} {:?} {} {:.2} {:.2}", own, case.tree.branches[v1[0].branch].name, v1[0].wall_distance_mm, v7[0].wall_distance_mm);
+        c.targets = vec![Target {
+            side,
+            set,
+            point_mm: br.sample(arc).0,
+            branch: b,
+            arc_mm: arc,
+        }];
+        let v1 = check_targets(
+            &c,
+            &TargetRule {
+                radius_mm: 100.0,
+                min_scale: 1.0,
+            },
+        );
+        let v7 = check_targets(
+            &c,
+            &TargetRule {
+                radius_mm: 100.0,
+                min_scale: 0.7,
+            },
+        );
+        println!(
+            "{arc:5.1} {:?} {} {:.2} {:.2}",
+            own,
+            case.tree.branches[v1[0].branch].name,
+            v1[0].wall_distance_mm,
+            v7[0].wall_distance_mm
+        );
         arc += 1.0;
     }
 }

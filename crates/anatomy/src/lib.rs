@@ -62,8 +62,8 @@ pub use paths::{CenterlinePath, DistanceField, PathGraph};
 pub use render::{render_case, Projection, RenderOptions};
 pub use targets::{
     check_targets, m2_trunks, place_targets, place_targets_with, TargetRule, TargetSet,
-    TargetViolation, CANDIDATE_STEP_MM, MIN_AUGMENT_SCALE, PLACEMENT_MARGIN_MM,
-    SUCCESS_RADIUS_MM, TARGET_SPACING_MM,
+    TargetViolation, CANDIDATE_STEP_MM, MIN_AUGMENT_SCALE, PLACEMENT_MARGIN_MM, SUCCESS_RADIUS_MM,
+    TARGET_SPACING_MM,
 };
 pub use tree::{
     Artery, Branch, BranchEnd, BranchId, IcaSegment, Joint, Label, SegmentMark, Side, VesselTree,

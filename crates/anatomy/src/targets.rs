@@ -260,7 +260,8 @@ impl OtherLumens {
             if own.contains(&j.branch) || j.branch >= tree.branches.len() {
                 continue;
             }
-            let (Some(child), Some(host)) = (tree.branches.get(j.branch), tree.branches.get(j.host))
+            let (Some(child), Some(host)) =
+                (tree.branches.get(j.branch), tree.branches.get(j.host))
             else {
                 continue;
             };
@@ -271,9 +272,10 @@ impl OtherLumens {
             let (Some(&pc), Some(&rc)) = (child.points_mm.get(k), child.radii_mm.get(k)) else {
                 continue;
             };
-            let (Some(&ph), Some(&rh)) =
-                (host.points_mm.get(j.host_point), host.radii_mm.get(j.host_point))
-            else {
+            let (Some(&ph), Some(&rh)) = (
+                host.points_mm.get(j.host_point),
+                host.radii_mm.get(j.host_point),
+            ) else {
                 continue;
             };
             if pc.distance(ph) > 1e-9 {

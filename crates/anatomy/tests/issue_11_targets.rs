@@ -37,12 +37,7 @@ fn branch(name: &str, artery: Artery, points_mm: Vec<DVec3>, r: f64) -> Branch {
 fn t_case(intruder: Option<f64>) -> Case {
     let top = DVec3::new(0.0, 0.0, 100.0);
     let mut branches = vec![
-        branch(
-            "L ICA",
-            Artery::Ica,
-            line(DVec3::ZERO, top, 101),
-            2.0,
-        ),
+        branch("L ICA", Artery::Ica, line(DVec3::ZERO, top, 101), 2.0),
         branch(
             "L M1",
             Artery::M1,
@@ -72,12 +67,12 @@ fn t_case(intruder: Option<f64>) -> Case {
     ];
     if let Some(dy) = intruder {
         // Fed from the ICA below the terminus, then alongside the M1.
-        let mut pts = line(
-            DVec3::new(0.0, dy, 95.0),
-            DVec3::new(15.0, dy, 100.0),
-            16,
+        let mut pts = line(DVec3::new(0.0, dy, 95.0), DVec3::new(15.0, dy, 100.0), 16);
+        pts.extend(
+            line(DVec3::new(15.0, dy, 100.0), DVec3::new(25.0, dy, 100.0), 21)
+                .into_iter()
+                .skip(1),
         );
-        pts.extend(line(DVec3::new(15.0, dy, 100.0), DVec3::new(25.0, dy, 100.0), 21).into_iter().skip(1));
         pts[0] = DVec3::new(0.0, 0.0, 95.0);
         branches.push(branch("L AChA", Artery::AntChoroidal, pts, 0.8));
         joints.push(Joint {
@@ -137,7 +132,10 @@ fn a_vessel_beside_the_m1_breaks_the_rule_and_placement_avoids_it() {
             .map(|p| (*p - t.point_mm) * DVec3::new(0.7, 1.0, 0.7))
             .map(|d| d.length())
             .fold(f64::INFINITY, f64::min);
-        assert!(d >= SUCCESS_RADIUS_MM + 0.8, "{t:?} is {d} mm from the AChA");
+        assert!(
+            d >= SUCCESS_RADIUS_MM + 0.8,
+            "{t:?} is {d} mm from the AChA"
+        );
     }
     case.targets = placed;
     assert!(check_targets(&case, &TargetRule::default()).is_empty());
@@ -160,7 +158,12 @@ fn the_rule_holds_under_the_augmentation_at_its_smallest_factors() {
     assert_eq!(worst.len(), 1, "{worst:?}");
     assert!((worst[0].wall_distance_mm - (12.25f64 + 16.0).sqrt() + 0.8).abs() < 1e-9);
     // The corners, on the scaled case: the width factor decides here.
-    for (h, w, violates) in [(0.7, 0.7, true), (1.3, 0.7, true), (0.7, 1.0, false), (1.3, 1.3, false)] {
+    for (h, w, violates) in [
+        (0.7, 0.7, true),
+        (1.3, 0.7, true),
+        (0.7, 1.0, false),
+        (1.3, 1.3, false),
+    ] {
         let scaled = scale(&case, h, w).unwrap();
         let v = check_targets(&scaled, &TargetRule::unaugmented());
         assert_eq!(!v.is_empty(), violates, "height {h} width {w}: {v:?}");
@@ -203,7 +206,10 @@ fn check_case(case: &Case) {
                 if i > 0 {
                     let a = path_mm(case, ts[i - 1]);
                     let b = path_mm(case, t);
-                    assert!(a <= b, "{who} {side:?} {set}: target {i} at {b} mm before {a} mm");
+                    assert!(
+                        a <= b,
+                        "{who} {side:?} {set}: target {i} at {b} mm before {a} mm"
+                    );
                     // At least the spacing apart: along the branch on one branch, in
                     // space across branches.
                     for o in &ts[..i] {
@@ -212,7 +218,10 @@ fn check_case(case: &Case) {
                         } else {
                             o.point_mm.distance(t.point_mm)
                         };
-                        assert!(apart >= TARGET_SPACING_MM - 1e-6, "{who} {side:?} {set}: {o:?} {t:?}");
+                        assert!(
+                            apart >= TARGET_SPACING_MM - 1e-6,
+                            "{who} {side:?} {set}: {o:?} {t:?}"
+                        );
                     }
                 }
             }
@@ -223,7 +232,14 @@ fn check_case(case: &Case) {
         }
     }
     // The augmentation's corners, checked on the scaled case as it is.
-    for (h, w) in [(0.7, 0.7), (0.7, 1.3), (1.3, 0.7), (1.3, 1.3), (1.0, 0.7), (0.7, 1.0)] {
+    for (h, w) in [
+        (0.7, 0.7),
+        (0.7, 1.3),
+        (1.3, 0.7),
+        (1.3, 1.3),
+        (1.0, 0.7),
+        (0.7, 1.0),
+    ] {
         let s = scale(case, h, w).unwrap();
         let v = check_targets(&s, &TargetRule::unaugmented());
         assert!(v.is_empty(), "{who} at height {h} width {w}: {v:?}");
@@ -252,7 +268,10 @@ fn fifty_generated_cases_satisfy_the_rule_with_ten_mca_targets_per_side() {
         check_case(&case);
         // Deterministic: the same seed places the same targets.
         if seed < 3 {
-            assert_eq!(generate(&params, 1000 + seed).unwrap().targets, case.targets);
+            assert_eq!(
+                generate(&params, 1000 + seed).unwrap().targets,
+                case.targets
+            );
         }
     }
 }
@@ -294,7 +313,10 @@ fn a_short_m1_continues_into_the_m2_trunks() {
     let m1_end = DVec3::new(12.0, 0.0, 100.0);
     case.tree.branches[1].points_mm = line(DVec3::new(0.0, 0.0, 100.0), m1_end, 25);
     case.tree.branches[1].radii_mm = vec![1.5; 25];
-    for (k, (name, dz)) in [("L M2 sup", 1.0), ("L M2 inf", -1.0)].into_iter().enumerate() {
+    for (k, (name, dz)) in [("L M2 sup", 1.0), ("L M2 inf", -1.0)]
+        .into_iter()
+        .enumerate()
+    {
         let end = m1_end + DVec3::new(25.0, 0.0, 15.0 * dz);
         case.tree
             .branches
@@ -311,7 +333,10 @@ fn a_short_m1_continues_into_the_m2_trunks() {
     assert_eq!(ts.len(), TARGETS_PER_SIDE);
     let m1 = ts.iter().filter(|t| t.branch == 1).count();
     assert!(m1 >= 1 && m1 < TARGETS_PER_SIDE, "{m1} on the M1");
-    assert!(ts[..m1].iter().all(|t| t.branch == 1), "M1 targets come first");
+    assert!(
+        ts[..m1].iter().all(|t| t.branch == 1),
+        "M1 targets come first"
+    );
     assert!(ts[m1..].iter().any(|t| t.branch == 3) && ts[m1..].iter().any(|t| t.branch == 4));
     case.targets = ts;
     assert!(check_targets(&case, &TargetRule::default()).is_empty());

@@ -51,7 +51,14 @@ fn export_writes_a_case_file_that_reimports_with_identical_targets() {
 
     // A generated case file, exported again with --case-file under another extension.
     let gen = dir.join("g.json");
-    ok(endonav(&["anatomy", "generate", "--seed", "11", "--out", gen.to_str().unwrap()]));
+    ok(endonav(&[
+        "anatomy",
+        "generate",
+        "--seed",
+        "11",
+        "--out",
+        gen.to_str().unwrap(),
+    ]));
     let again = dir.join("g-export.json");
     ok(endonav(&[
         "anatomy",
@@ -65,12 +72,21 @@ fn export_writes_a_case_file_that_reimports_with_identical_targets() {
     let e = Case::load(&again).unwrap();
     assert_eq!(e.targets, g.targets);
     for side in Side::BOTH {
-        assert_eq!(e.targets_in(side, TargetSet::Mca).len(), anatomy::TARGETS_PER_SIDE);
+        assert_eq!(
+            e.targets_in(side, TargetSet::Mca).len(),
+            anatomy::TARGETS_PER_SIDE
+        );
     }
 
     // .mrk.json still writes Slicer centerlines.
     let mrk = dir.join("vasc02.mrk.json");
-    ok(endonav(&["anatomy", "export", "vasc02", "--out", mrk.to_str().unwrap()]));
+    ok(endonav(&[
+        "anatomy",
+        "export",
+        "vasc02",
+        "--out",
+        mrk.to_str().unwrap(),
+    ]));
     let curves = anatomy::read_slicer_curve(&mrk).unwrap();
     assert_eq!(curves.len(), builtin.tree.branches.len());
     let _ = std::fs::remove_dir_all(&dir);

@@ -407,14 +407,25 @@ mod tests {
     #[test]
     fn beyond_paper_target_sets_parse_and_select_their_set() {
         for (text, sub, set) in [
-            ("m2_superior", TargetSubset::M2Superior, TargetSet::M2Superior),
-            ("m2_inferior", TargetSubset::M2Inferior, TargetSet::M2Inferior),
+            (
+                "m2_superior",
+                TargetSubset::M2Superior,
+                TargetSet::M2Superior,
+            ),
+            (
+                "m2_inferior",
+                TargetSubset::M2Inferior,
+                TargetSet::M2Inferior,
+            ),
             ("aca", TargetSubset::Aca, TargetSet::Aca),
         ] {
             let p = EnvParams::from_toml(&format!("targets = \"{text}\"\n")).unwrap();
             assert_eq!(p.targets, sub);
             assert_eq!(sub.set(), set);
-            assert_eq!(sub.indices().unwrap(), (0..TARGETS_PER_SIDE).collect::<Vec<_>>());
+            assert_eq!(
+                sub.indices().unwrap(),
+                (0..TARGETS_PER_SIDE).collect::<Vec<_>>()
+            );
             assert_eq!(EnvParams::from_toml(&p.to_toml()).unwrap(), p);
         }
         assert_eq!(TargetSubset::Experiment1Train.set(), TargetSet::Mca);

@@ -11,8 +11,8 @@ use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
 use crate::case::{standard_insertion, Insertion, Target};
-use crate::targets::{m2_trunks, place_targets, TargetSet};
 use crate::error::{AnatomyError, Result};
+use crate::targets::{m2_trunks, place_targets, TargetSet};
 use crate::tree::{Artery, Label, Side, VesselTree};
 
 fn default_join_tolerance_mm() -> f64 {
