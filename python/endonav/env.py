@@ -20,7 +20,8 @@ from . import _endonav
 ENV_ID = "endonav/CerebralMT-v0"
 
 _REWARDS = ("r1", "r2", "r3", "r4", "r5", "r6")
-_TARGET_PRESETS = ("all", "experiment1_train", "experiment1_eval")
+_TARGET_PRESETS = ("all", "experiment1_train", "experiment1_eval", "m2_superior", "m2_inferior",
+                   "aca")
 
 
 def _overrides(
