@@ -332,7 +332,7 @@ fn a_short_m1_continues_into_the_m2_trunks() {
     let ts = place_targets(&case.tree, Side::Left, TargetSet::Mca);
     assert_eq!(ts.len(), TARGETS_PER_SIDE);
     let m1 = ts.iter().filter(|t| t.branch == 1).count();
-    assert!(m1 >= 1 && m1 < TARGETS_PER_SIDE, "{m1} on the M1");
+    assert!((1..TARGETS_PER_SIDE).contains(&m1), "{m1} on the M1");
     assert!(
         ts[..m1].iter().all(|t| t.branch == 1),
         "M1 targets come first"
