@@ -41,6 +41,12 @@ fn summary(label: &str, ms: &[SideMorphometry]) {
         .filter(|s| s.max_turn_10mm_deg.unwrap_or(0.0) >= 100.0)
         .count();
     println!("loops>=100: {loops} of {}", ms.len());
+    if let Some(t) = Distribution::of(ms.iter().filter_map(|s| s.ica_tortuosity)) {
+        println!(
+            "tort    {:7.3} ± {:6.3} [{:7.3}, {:7.3}]",
+            t.mean, t.sd, t.min, t.max
+        );
+    }
 }
 fn main() {
     let verbose = std::env::args().any(|a| a == "-v");
@@ -88,12 +94,17 @@ fn main() {
         .unwrap_or(60);
     let mut gs = Vec::new();
     let mut fails = 0;
+    let mut min_gap = f64::INFINITY;
     for seed in 0..n {
         match generate(&GeneratorParams::default(), seed) {
             Ok(c) => {
                 let m = morphometry(&c);
                 for s in Side::BOTH {
                     gs.push(m.side(s));
+                    let gap = self_clearance(&c.tree.branches[c.ica(s).unwrap()]).unwrap();
+                    if gap.gap_mm < min_gap {
+                        min_gap = gap.gap_mm;
+                    }
                 }
             }
             Err(e) => {
@@ -103,4 +114,31 @@ fn main() {
         }
     }
     summary(&format!("generated {n} (fails {fails})"), &gs);
+    println!("generated: smallest ICA self-clearance {min_gap:.2} mm");
+    let mut hs = Vec::new();
+    for n in HARD_NAMES {
+        let c = match builtin_case(n) {
+            Ok(c) => c,
+            Err(e) => {
+                println!("{n}: {e}");
+                continue;
+            }
+        };
+        let m = morphometry(&c);
+        for s in Side::BOTH {
+            let sm = m.side(s);
+            if verbose {
+                println!(
+                    "{n} {s:?} tort {:.3} turn {:5.1} c4 {:5.1} c5 {:5.1} m1 {:.1}",
+                    sm.ica_tortuosity.unwrap(),
+                    sm.max_turn_10mm_deg.unwrap(),
+                    sm.c4_bend_deg.unwrap_or(f64::NAN),
+                    sm.c5_bend_deg.unwrap_or(f64::NAN),
+                    sm.m1_length_mm.unwrap()
+                );
+            }
+            hs.push(sm);
+        }
+    }
+    summary("hard", &hs);
 }

@@ -215,6 +215,7 @@ pub fn builtin_params(spec: &BuiltinSpec) -> GeneratorParams {
         siphon_shape: Some(spec.siphon[k]),
         fetal_pca: Some(spec.fetal_pca[k]),
         hypoplastic_a1: Some(spec.hypoplastic_a1[k]),
+        ..SideSpec::default()
     };
     GeneratorParams {
         name: spec.name.to_string(),
@@ -240,21 +241,79 @@ fn build(spec: &BuiltinSpec) -> std::result::Result<Case, String> {
     Ok(case)
 }
 
-/// Build a built-in case by name (cached after the first call).
+/// Names of the hard cases, in order (`hard01` … `hard20`): see [`hard_params`].
+pub const HARD_NAMES: [&str; 20] = [
+    "hard01", "hard02", "hard03", "hard04", "hard05", "hard06", "hard07", "hard08", "hard09",
+    "hard10", "hard11", "hard12", "hard13", "hard14", "hard15", "hard16", "hard17", "hard18",
+    "hard19", "hard20",
+];
+
+/// The generator seed of hard case `k` (0-based).
+pub const fn hard_seed(k: usize) -> u64 {
+    1001 + k as u64
+}
+
+/// The generator parameters of hard case `k` (0-based, `hard01` is 0): a test set at the
+/// difficult end of the literature ranges, never beyond them.
+///
+/// - **Tight siphon loops** on both sides: the V class (the angled genu, tightest bend
+///   radius) with a C4 bend of 104–121° (the literature's 87.2 ± 16.7°, mean + 1 to
+///   + 2 SD), so the largest 10 mm turn is ≥ 100°.
+/// - **Tortuous ICAs**: tortuosity 1.40–1.60 (Table 1's upper range: its largest is 1.60).
+/// - **Short M1s**: mean M1 length 15 mm (the literature's 22.5 ± 8.1 mm, ≈ − 1 SD; the
+///   generator draws SD 4 mm within [10, 21.3] mm about it).
+///
+/// Radii, Circle-of-Willis variants and everything else are drawn from the seed
+/// ([`hard_seed`]).
+pub fn hard_params(k: usize) -> GeneratorParams {
+    let step = |j: usize| (j % 5) as f64 / 4.0;
+    let side = |tort: f64, c4: f64| SideSpec {
+        ica_tortuosity: Some(tort),
+        siphon_shape: Some(SiphonShape::V),
+        c4_bend_deg: Some(c4),
+        ..SideSpec::default()
+    };
+    GeneratorParams {
+        name: HARD_NAMES[k % HARD_NAMES.len()].to_string(),
+        right: side(1.40 + 0.20 * step(k), 104.0 + 17.0 * step(k + 2)),
+        left: side(1.60 - 0.20 * step(k + 1), 104.0 + 17.0 * step(k + 4)),
+        m1_length_mm: 15.0,
+        ..GeneratorParams::default()
+    }
+}
+
+fn build_hard(k: usize) -> std::result::Result<Case, String> {
+    let mut case = generate(&hard_params(k), hard_seed(k)).map_err(|e| e.to_string())?;
+    case.provenance.source = "builtin".into();
+    case.provenance.note = format!("hard case; {}", case.provenance.note);
+    Ok(case)
+}
+
+/// Build a built-in case by name (`vasc01` … `vasc12`, or a hard case `hard01` …
+/// `hard20`), cached after the first call.
 pub fn builtin_case(name: &str) -> Result<Case> {
     static CACHE: [OnceLock<std::result::Result<Case, String>>; 12] =
         [const { OnceLock::new() }; 12];
+    static HARD: [OnceLock<std::result::Result<Case, String>>; 20] =
+        [const { OnceLock::new() }; 20];
+    let failed = |e: &String| {
+        AnatomyError::Invalid(format!("built-in case {name} could not be generated: {e}"))
+    };
+    if let Some(k) = HARD_NAMES.iter().position(|n| *n == name) {
+        return HARD[k].get_or_init(|| build_hard(k)).clone().map_err(|e| failed(&e));
+    }
     let Some(k) = BUILTIN_NAMES.iter().position(|n| *n == name) else {
         return Err(AnatomyError::Unknown {
             kind: "case",
             name: name.to_string(),
-            hint: format!(": built-in cases are {}", BUILTIN_NAMES.join(", ")),
+            hint: format!(
+                ": built-in cases are {}, and the hard cases hard01 … hard20",
+                BUILTIN_NAMES.join(", ")
+            ),
         });
     };
     CACHE[k]
         .get_or_init(|| build(&BUILTIN_SPECS[k]))
         .clone()
-        .map_err(|e| {
-            AnatomyError::Invalid(format!("built-in case {name} could not be generated: {e}"))
-        })
+        .map_err(|e| failed(&e))
 }

@@ -28,7 +28,10 @@ pub mod render;
 mod tree;
 
 pub use augment::{augment, augment_factors, scale, scale_center};
-pub use builtin::{builtin_case, builtin_params, BuiltinSpec, BUILTIN_NAMES, BUILTIN_SPECS};
+pub use builtin::{
+    builtin_case, builtin_params, hard_params, hard_seed, BuiltinSpec, BUILTIN_NAMES, BUILTIN_SPECS,
+    HARD_NAMES,
+};
 pub use case::{
     standard_insertion, standard_targets, Case, Insertion, Provenance, Target, CASE_FORMAT_VERSION,
     INSERTION_ARC_MM, TARGETS_PER_SIDE,
@@ -53,9 +56,9 @@ pub use lumen::{
 };
 pub use mesh::TriMesh;
 pub use morphometry::{
-    angle_deg, morphometry, side_morphometry, tortuosity, Distribution, Morphometry, Polyline,
-    SideMorphometry, ANGLE_CHORD_MM, BEND_GAP_MM, BEND_LIMB_MM, DISTAL_ICA_MM, SIPHON_SEARCH_MM,
-    TAKEOFF_CHORDS_MM, TERMINUS_RADIUS_OFFSET_MM, TURN_WINDOW_MM,
+    angle_deg, morphometry, self_clearance, side_morphometry, tortuosity, Distribution,
+    Morphometry, Polyline, SelfClearance, SideMorphometry, ANGLE_CHORD_MM, BEND_GAP_MM, BEND_LIMB_MM, DISTAL_ICA_MM, SIPHON_SEARCH_MM,
+    SELF_CLEARANCE_ARC_RADII, TAKEOFF_CHORDS_MM, TERMINUS_RADIUS_OFFSET_MM, TURN_WINDOW_MM,
 };
 pub use paths::{CenterlinePath, DistanceField, PathGraph};
 pub use render::{render_case, Projection, RenderOptions};

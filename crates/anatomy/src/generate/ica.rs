@@ -38,6 +38,9 @@ const SKULL_BASE_RESTORE: f64 = 0.5;
 const NATURAL_MIN_BEND: f64 = 1.6;
 /// Iteration cap of the bend relaxation (it typically needs a few dozen).
 const RELAX_MAX_ITERATIONS: usize = 400;
+/// The siphon keeps its drawn shape whatever the knob; the knob's weight fades in over this
+/// arc before the cavernous segment, mm.
+const SIPHON_KEEP_RAMP_MM: f64 = 5.0;
 /// Dense sampling step of the natural course, mm.
 const DENSE_STEP_MM: f64 = 0.5;
 /// The last part of the ICA that keeps its natural shape whatever the knob (the
@@ -46,50 +49,111 @@ const DENSE_STEP_MM: f64 = 0.5;
 const END_KEEP_FROM_MM: f64 = 20.0;
 const END_KEEP_TO_MM: f64 = 8.0;
 
-/// Siphon landmark templates (dy, dz) in mm relative to the clinoid point (C6 start),
-/// ordered from distal (just below the clinoid: the anterior genu) to proximal (the top of
-/// the posterior bend, where the ascending cavernous segment turns forward). The petrous
-/// apex (foramen lacerum) lies [`LACERUM_BELOW_BEND`] below the last point.
-fn siphon_template(shape: SiphonShape) -> &'static [(f64, f64)] {
+/// Siphon literature (CTA of 206 patients, Zhou, Chen & Duan 2015, Chinese J Tissue Eng
+/// Res, doi 10.3969/j.issn.2095-4344.2015.15.015): C4 bend 87.23 ± 16.66°, C5 bend
+/// 49.21 ± 16.01°, lumen diameter 4.92 ± 0.63 mm. Draws are kept within ±2.5 SD.
+const C4_BEND_DEG: (f64, f64) = (87.23, 16.66);
+/// See [`C4_BEND_DEG`].
+const C5_BEND_DEG: (f64, f64) = (49.21, 16.01);
+/// The C4 bends the generator makes, degrees: the literature's mean ± 2.5 SD.
+pub(crate) const C4_RANGE_DEG: (f64, f64) = (
+    C4_BEND_DEG.0 - 2.5 * C4_BEND_DEG.1,
+    C4_BEND_DEG.0 + 2.5 * C4_BEND_DEG.1,
+);
+/// The C5 bends the generator makes, degrees: the literature's mean ± 2.5 SD.
+pub(crate) const C5_RANGE_DEG: (f64, f64) = (
+    C5_BEND_DEG.0 - 2.5 * C5_BEND_DEG.1,
+    C5_BEND_DEG.0 + 2.5 * C5_BEND_DEG.1,
+);
+/// Smallest siphon bend radius, in lumen radii: the lumen (radius r) must fit inside the
+/// bend with a margin, so the centreline's bend radius is at least 1.3 r (the inner wall's
+/// radius of curvature ≥ 0.3 r). Not scaled by the shape knob (the siphon keeps its drawn
+/// shape; see [`shaped`]).
+pub(crate) const SIPHON_MIN_BEND: f64 = 1.3;
+/// Genu (C4 bend) radius per siphon class, in lumen radii (mean, SD, lower clamp, upper
+/// clamp). Assumption calibrated on the largest 10 mm turn: the V class (the angled genu,
+/// 30.7 % of sides in the CTA series above) gets a bend of 1.3–1.6 radii, which makes the
+/// tight loops (≥ 100° over 10 mm); U and S a round genu, C an open one.
+fn genu_radius_factor(shape: SiphonShape) -> (f64, f64, f64, f64) {
     match shape {
-        SiphonShape::U => &[
-            (-5.0, -2.5),
-            (-6.5, -6.0),
-            (-4.5, -9.5),
-            (1.0, -11.0),
-            (7.0, -11.0),
-            (11.0, -12.5),
-        ],
-        SiphonShape::V => &[
-            (-4.5, -3.0),
-            (-5.5, -6.5),
-            (-1.0, -10.0),
-            (4.5, -13.0),
-            (9.0, -15.5),
-        ],
-        SiphonShape::C => &[
-            (-5.5, -2.0),
-            (-8.0, -6.0),
-            (-7.0, -11.0),
-            (-2.5, -14.5),
-            (3.5, -16.0),
-            (9.0, -16.5),
-        ],
-        SiphonShape::S => &[
-            (-5.0, -2.5),
-            (-6.5, -6.5),
-            (-3.0, -9.5),
-            (2.0, -8.5),
-            (6.0, -10.5),
-            (7.5, -14.5),
-            (11.0, -17.0),
-        ],
+        SiphonShape::V => (1.4, 0.08, SIPHON_MIN_BEND, 1.6),
+        SiphonShape::U => (2.1, 0.2, 1.8, 2.6),
+        SiphonShape::S => (2.1, 0.2, 1.8, 2.6),
+        SiphonShape::C => (2.8, 0.25, 2.3, 3.4),
     }
 }
 
-/// Offset (dy, dz) of the petrous apex from the last siphon landmark, mm: the ascending
-/// cavernous segment rises about 7 mm from the foramen lacerum to the posterior bend.
-const LACERUM_BELOW_BEND: (f64, f64) = (1.5, -7.0);
+/// A polyline walked backward (proximally) from a start point: `dir` is the distal
+/// direction at the current point.
+struct Turtle {
+    points: Vec<DVec3>,
+    dir: DVec3,
+}
+
+impl Turtle {
+    fn at(&self) -> DVec3 {
+        *self.points.last().unwrap()
+    }
+
+    /// Walk `len_mm` straight back, a point every ≤ 1 mm.
+    fn straight(&mut self, len_mm: f64) {
+        let n = ((len_mm / TURTLE_STEP_MM).ceil() as usize).max(1);
+        let (p, h) = (self.at(), len_mm / n as f64);
+        for k in 1..=n {
+            self.points.push(p - self.dir * (h * k as f64));
+        }
+    }
+
+    /// Walk back along a circular arc of `radius_mm` while the distal direction turns by
+    /// `angle` (rad) toward `toward` (any direction not parallel to it).
+    fn arc(&mut self, angle: f64, radius_mm: f64, toward: DVec3) {
+        let t = (toward - self.dir * toward.dot(self.dir)).normalize();
+        let axis = self.dir.cross(t).normalize();
+        let n = ((radius_mm * angle / TURTLE_STEP_MM).ceil() as usize).max(2);
+        let da = angle / n as f64;
+        let chord = 2.0 * radius_mm * (0.5 * da).sin();
+        for _ in 0..n {
+            let half = DQuat::from_axis_angle(axis, 0.5 * da) * self.dir;
+            let p = self.at() - half * chord;
+            self.points.push(p);
+            self.dir = (DQuat::from_axis_angle(axis, da) * self.dir).normalize();
+        }
+    }
+}
+
+/// Point spacing of the drawn siphon, mm.
+const TURTLE_STEP_MM: f64 = 1.0;
+
+/// Random draws for the siphon (lacerum to clinoid), see [`draw_siphon`].
+#[derive(Clone, Debug)]
+struct SiphonDraws {
+    /// C4 (genu) bend, degrees.
+    c4_deg: f64,
+    /// C5 bend, degrees.
+    c5_deg: f64,
+    /// Standard score of the genu radius within its class ([`genu_radius_factor`]).
+    genu_z: f64,
+    /// C5 bend radius, lumen radii (assumption: a bend over the anterior clinoid a little
+    /// wider than the tightest genu).
+    c5_radius_factor: f64,
+    /// Straight clinoid (C5) segment between the two bends, mm (assumption: C5 is the short
+    /// segment between the proximal and distal dural rings, ≈ 5 mm; Bouthillier 1996).
+    clinoid_mm: f64,
+    /// Straight horizontal cavernous segment before the genu, mm (assumption ≈ 10 mm, so that
+    /// cavernous start → terminus stays near the literature's 33 ± 6 mm).
+    horizontal_mm: f64,
+    /// S class only: each half of the extra double bend in the horizontal segment, degrees.
+    double_bend_deg: f64,
+    /// Posterior bend (ascending → horizontal cavernous) radius, mm (assumption; at least
+    /// the natural minimum bend).
+    posterior_radius_mm: f64,
+    /// Ascending cavernous direction: posterior (y) and lateral (ℓ) parts of (ℓ, y, 1).
+    ascending_dy: f64,
+    ascending_dl: f64,
+    /// Ascending cavernous length from the foramen lacerum to the posterior bend, mm
+    /// (it rises about 7 mm).
+    ascending_mm: f64,
+}
 
 /// Random draws for one ICA (side-local frame, mm).
 #[derive(Clone, Debug)]
@@ -97,11 +161,7 @@ pub(crate) struct IcaDraws {
     terminus: DVec3,
     supraclinoid_dir: DVec3,
     supraclinoid_len: f64,
-    siphon_scale: f64,
-    siphon_jitter: [(f64, f64); 8],
-    lacerum_ell: f64,
-    lacerum_dy: f64,
-    lacerum_dz: f64,
+    siphon: SiphonDraws,
     petrous_h_len: f64,
     petrous_h_dir: DVec3,
     petrous_v_len: f64,
@@ -128,14 +188,19 @@ impl IcaDraws {
         )
         .normalize();
         let supraclinoid_len = d.normal(12.0, 2.0, 9.0, 16.0);
-        let siphon_scale = d.normal(1.3, 0.1, 1.1, 1.5);
-        let mut siphon_jitter = [(0.0, 0.0); 8];
-        for j in &mut siphon_jitter {
-            *j = (d.normal(0.0, 0.5, -1.0, 1.0), d.normal(0.0, 0.5, -1.0, 1.0));
-        }
-        let lacerum_ell = d.normal(12.5, 1.0, 10.5, 14.5);
-        let lacerum_dy = d.normal(0.0, 1.0, -1.5, 1.5);
-        let lacerum_dz = d.normal(0.0, 1.0, -2.0, 2.0);
+        let siphon = SiphonDraws {
+            c4_deg: d.normal(C4_BEND_DEG.0, C4_BEND_DEG.1, C4_RANGE_DEG.0, C4_RANGE_DEG.1),
+            c5_deg: d.normal(C5_BEND_DEG.0, C5_BEND_DEG.1, C5_RANGE_DEG.0, C5_RANGE_DEG.1),
+            genu_z: d.normal(0.0, 1.0, -2.5, 2.5),
+            c5_radius_factor: d.normal(1.8, 0.15, 1.5, 2.2),
+            clinoid_mm: d.normal(5.0, 1.0, 3.5, 7.0),
+            horizontal_mm: d.normal(10.0, 2.0, 6.0, 14.0),
+            double_bend_deg: d.normal(30.0, 5.0, 20.0, 40.0),
+            posterior_radius_mm: d.normal(6.0, 1.0, 4.5, 8.0),
+            ascending_dy: d.normal(-0.2, 0.1, -0.4, 0.0),
+            ascending_dl: d.normal(0.0, 0.1, -0.2, 0.2),
+            ascending_mm: d.normal(7.0, 1.0, 5.0, 9.0),
+        };
         let petrous_h_len = d.normal(20.0, 2.5, 15.0, 25.0);
         let petrous_h_dir = DVec3::new(
             0.65 + d.normal(0.0, 0.08, -0.15, 0.15),
@@ -156,11 +221,7 @@ impl IcaDraws {
             terminus,
             supraclinoid_dir,
             supraclinoid_len,
-            siphon_scale,
-            siphon_jitter,
-            lacerum_ell,
-            lacerum_dy,
-            lacerum_dz,
+            siphon,
             petrous_h_len,
             petrous_h_dir,
             petrous_v_len,
@@ -171,6 +232,19 @@ impl IcaDraws {
             coil_phase: d.uniform(0.0, std::f64::consts::TAU),
             coil_turns: d.uniform(1.0, 1.5),
             coil_right_handed: d.chance(0.5),
+        }
+    }
+}
+
+impl IcaDraws {
+    /// Replace the drawn siphon bends by asked ones (degrees), after drawing (so a seed's
+    /// other draws do not move).
+    pub(crate) fn ask_bends(&mut self, c4_deg: Option<f64>, c5_deg: Option<f64>) {
+        if let Some(v) = c4_deg {
+            self.siphon.c4_deg = v;
+        }
+        if let Some(v) = c5_deg {
+            self.siphon.c5_deg = v;
         }
     }
 }
@@ -196,8 +270,8 @@ struct Natural {
     keep: Vec<f64>,
     /// Cervical coil envelope and phase (rad) at each point (envelope 0 outside the coil).
     coil: Vec<(f64, f64)>,
-    /// Dense indices where the petrous, cavernous and supraclinoid segments start.
-    marks: [usize; 3],
+    /// Dense indices where the petrous, cavernous, clinoid and supraclinoid segments start.
+    marks: [usize; 4],
     /// +1 or −1: the coil's winding sense.
     coil_handedness: f64,
 }
@@ -258,32 +332,67 @@ fn radius_at(s: f64, len: f64, s_cav: f64, r0: f64, r_end: f64, taper: f64) -> f
     }
 }
 
+/// The siphon from the clinoid point `c6` (the supraclinoid start) back to the foramen
+/// lacerum, walked proximally from `c6` (whose distal direction is the supraclinoid
+/// direction): the C5 bend, the clinoid segment, the C4 genu, the horizontal cavernous
+/// segment (with the S class's double bend), the posterior bend and the ascending cavernous
+/// segment. Each bend is a circular arc whose angle is the drawn one, so the morphometry's
+/// C4/C5 readings between the straight parts recover the draws. `r_sip` is an upper bound
+/// of the siphon's lumen radius, mm. Returns the points from `c6` to the lacerum and the
+/// index of the clinoid mark in them (0.5 mm distal to the genu).
+fn draw_siphon(sd: &SideDraws, c6: DVec3, r_sip: f64) -> (Vec<DVec3>, usize) {
+    let s = &sd.ica.siphon;
+    let mut tu = Turtle {
+        points: vec![c6],
+        dir: sd.ica.supraclinoid_dir,
+    };
+    // Every siphon bend turns the distal direction anteriorly as one walks back (−y).
+    tu.arc(
+        s.c5_deg.to_radians(),
+        r_sip * s.c5_radius_factor.max(SIPHON_MIN_BEND),
+        -DVec3::Y,
+    );
+    tu.straight(s.clinoid_mm - CLINOID_MARK_MM);
+    let clinoid = tu.points.len() - 1;
+    tu.straight(CLINOID_MARK_MM);
+    let (mean, sdev, lo, hi) = genu_radius_factor(sd.siphon_shape);
+    let genu = r_sip * (mean + sdev * s.genu_z).clamp(lo, hi);
+    tu.arc(s.c4_deg.to_radians(), genu, -DVec3::Y);
+    if sd.siphon_shape == SiphonShape::S {
+        // The double siphon: an extra down-and-up bend in the horizontal segment.
+        let r = 2.0 * r_sip;
+        let b = s.double_bend_deg.to_radians();
+        tu.straight(0.25 * s.horizontal_mm);
+        tu.arc(b, r, DVec3::Z);
+        tu.straight(0.15 * s.horizontal_mm);
+        tu.arc(b, r, -DVec3::Z);
+        tu.straight(0.25 * s.horizontal_mm);
+    } else {
+        tu.straight(s.horizontal_mm);
+    }
+    let ascending = DVec3::new(s.ascending_dl, s.ascending_dy, 1.0).normalize();
+    let angle = tu.dir.angle_between(ascending);
+    tu.arc(
+        angle,
+        s.posterior_radius_mm.max(NATURAL_MIN_BEND * r_sip),
+        ascending,
+    );
+    tu.straight(s.ascending_mm);
+    (tu.points, clinoid)
+}
+
+/// The clinoid mark sits this far distal to the end of the genu, mm (so the clinoid
+/// direction, read on ± 0.5 mm about it, lies on the straight clinoid segment).
+const CLINOID_MARK_MM: f64 = 0.5;
+
 fn natural(sd: &SideDraws, taper: f64) -> Natural {
     let a = &sd.ica;
     let t = a.terminus;
     let c6 = t - a.supraclinoid_dir * a.supraclinoid_len;
-    let template = siphon_template(sd.siphon_shape);
-    let n = template.len();
-    let (last_dy, last_dz) = template[n - 1];
-    let la = DVec3::new(
-        a.lacerum_ell,
-        c6.y + a.siphon_scale * last_dy + LACERUM_BELOW_BEND.0 + a.lacerum_dy,
-        c6.z + a.siphon_scale * last_dz + LACERUM_BELOW_BEND.1 + a.lacerum_dz,
-    );
-    let siphon: Vec<DVec3> = template
-        .iter()
-        .enumerate()
-        .map(|(i, (dy, dz))| {
-            let f = (i + 1) as f64 / (n + 1) as f64;
-            let ell = c6.x + 0.5 + f * (la.x - c6.x - 0.5);
-            let (jy, jz) = a.siphon_jitter[i];
-            DVec3::new(
-                ell,
-                c6.y + a.siphon_scale * dy + 0.4 * jy,
-                c6.z + a.siphon_scale * dz + 0.4 * jz,
-            )
-        })
-        .collect();
+    let (r0, r_end) = (sd.ica_radius_mm, sd.ica_terminus_radius_mm());
+    let r_sip = (r_end + taper * TAPER_SPAN_MM).clamp(r0.min(r_end), r0.max(r_end));
+    let (siphon, clinoid) = draw_siphon(sd, c6, r_sip);
+    let la = *siphon.last().unwrap();
     let gp = la + a.petrous_h_dir * a.petrous_h_len;
     let sb = gp + DVec3::new(0.5, 1.0, -a.petrous_v_len);
     let o = sb + DVec3::new(a.origin_dl, a.origin_dy, -0.99 * a.cervical_len);
@@ -291,23 +400,36 @@ fn natural(sd: &SideDraws, taper: f64) -> Natural {
     let c1 = sb + (o - sb) * (2.0 / 3.0) + DVec3::new(cj[0].0, cj[0].1, 0.0);
     let c2 = sb + (o - sb) * (1.0 / 3.0) + DVec3::new(cj[1].0, cj[1].1, 0.0);
 
-    let mut ctrl = vec![o - (c1 - o).normalize() * 10.0, o, c1, c2, sb, gp, la];
+    let mut ctrl = vec![o - (c1 - o).normalize() * 10.0, o, c1, c2, sb, gp];
+    // ctrl[6] is the lacerum; the clinoid mark's control index follows from it.
+    let clinoid_ctrl = ctrl.len() + siphon.len() - 1 - clinoid;
     ctrl.extend(siphon.iter().rev());
-    ctrl.push(c6);
     ctrl.push(t);
     ctrl.push(t + a.supraclinoid_dir * 10.0);
     // Stage 1: a ≈1 mm spline through the landmarks; cmarks[k] is the index of ctrl[k + 1]
     // (o = 0, c1, c2, sb = 3, gp, la = 5, …, c6 = second to last).
     let (coarse, cmarks) = catmull_rom(&ctrl, 1.0);
-    let coarse_marks = [cmarks[3], cmarks[5], cmarks[cmarks.len() - 2]];
-    // Stage 2: widen any bend tighter than NATURAL_MIN_BEND lumen radii.
+    let coarse_marks = [
+        cmarks[3],
+        cmarks[5],
+        cmarks[clinoid_ctrl - 1],
+        cmarks[cmarks.len() - 2],
+    ];
+    // Stage 2: widen any bend tighter than NATURAL_MIN_BEND lumen radii below the
+    // cavernous segment, SIPHON_MIN_BEND in the siphon.
     let cum = cumulative(&coarse);
     let len = *cum.last().unwrap();
     let s_cav = cum[coarse_marks[1]];
-    let (r0, r_end) = (sd.ica_radius_mm, sd.ica_terminus_radius_mm());
     let r_min: Vec<f64> = cum
         .iter()
-        .map(|s| NATURAL_MIN_BEND * radius_at(*s, len, s_cav, r0, r_end, taper))
+        .map(|s| {
+            let f = if *s > s_cav + 1.0 {
+                SIPHON_MIN_BEND
+            } else {
+                NATURAL_MIN_BEND
+            };
+            f * radius_at(*s, len, s_cav, r0, r_end, taper)
+        })
         .collect();
     let relaxed = relax(coarse, &r_min);
     // Stage 3: a dense spline through the relaxed points.
@@ -349,8 +471,9 @@ fn natural(sd: &SideDraws, taper: f64) -> Natural {
         turns.push((angle, frame.inverse() * axis));
         frame = (DQuat::from_axis_angle(axis, angle) * frame).normalize();
     }
-    // Keep the natural curvature near the terminus and below the skull base (the cervical
-    // segment keeps its shape; only its coil changes).
+    // Keep the natural curvature near the terminus, in the siphon (from the foramen
+    // lacerum on: its bends are drawn from the literature) and below the skull base (the
+    // cervical segment keeps its shape; only its coil changes).
     let s_sb = cum[marks[0]];
     let keep = cum[1..cum.len() - 1]
         .iter()
@@ -358,7 +481,8 @@ fn natural(sd: &SideDraws, taper: f64) -> Natural {
             let end =
                 smoothstep((s - (total - END_KEEP_FROM_MM)) / (END_KEEP_FROM_MM - END_KEEP_TO_MM));
             let neck = smoothstep((s_sb - s) / 5.0);
-            end.max(neck)
+            let siphon = smoothstep((s - (s_cav - SIPHON_KEEP_RAMP_MM)) / SIPHON_KEEP_RAMP_MM);
+            end.max(neck).max(siphon)
         })
         .collect();
     // Helical coil over [25 mm, skull base − 8 mm] of the cervical segment.
@@ -446,7 +570,7 @@ fn shaped(nat: &Natural, k: f64) -> Vec<DVec3> {
     // neck stays lateral to and behind the terminus as in the natural course.
     let shift =
         (nat.points[sb] - pts[sb]) * DVec3::new(SKULL_BASE_RESTORE, SKULL_BASE_RESTORE, 0.0);
-    let (s_sb, s_keep) = (nat.arc[sb], nat.arc[n - 1] - END_KEEP_FROM_MM);
+    let (s_sb, s_keep) = (nat.arc[sb], nat.arc[nat.marks[1]] - SIPHON_KEEP_RAMP_MM);
     for (p, s) in pts.iter_mut().zip(&nat.arc) {
         let f = if *s <= s_sb {
             1.0
@@ -601,8 +725,12 @@ pub(crate) fn build_ica(
             start_point: mark(nat.marks[1]),
         },
         SegmentMark {
-            segment: IcaSegment::Supraclinoid,
+            segment: IcaSegment::Clinoid,
             start_point: mark(nat.marks[2]),
+        },
+        SegmentMark {
+            segment: IcaSegment::Supraclinoid,
+            start_point: mark(nat.marks[3]),
         },
     ];
     let reached = tortuosity(&points).unwrap_or(f64::NAN);

@@ -101,6 +101,12 @@ pub struct SideSpec {
     /// Hypoplastic A1 on this side; default `None`: drawn with
     /// [`GeneratorParams::hypoplastic_a1_probability`] (per case, one side).
     pub hypoplastic_a1: Option<bool>,
+    /// Siphon C4 (genu) bend, degrees, in [45.6, 128.9] (the CTA literature's
+    /// 87.2 ± 16.7° ± 2.5 SD); default `None`: drawn from that distribution.
+    pub c4_bend_deg: Option<f64>,
+    /// Siphon C5 bend, degrees, in [9.2, 89.2] (49.2 ± 16.0° ± 2.5 SD); default `None`:
+    /// drawn from that distribution.
+    pub c5_bend_deg: Option<f64>,
 }
 
 /// Parameters of the generator. `Default` gives a typical anatomy with population
@@ -251,6 +257,23 @@ impl GeneratorParams {
                     );
                 }
             }
+            for (name, v, range) in [
+                ("c4_bend_deg", s.c4_bend_deg, ica::C4_RANGE_DEG),
+                ("c5_bend_deg", s.c5_bend_deg, ica::C5_RANGE_DEG),
+            ] {
+                if let Some(v) = v {
+                    if !(range.0..=range.1).contains(&v) {
+                        return bad(
+                            name,
+                            format!(
+                                "{l}ICA {name} must be in [{:.1}, {:.1}]° (the literature's \
+                                 mean ± 2.5 SD), is {v}",
+                                range.0, range.1
+                            ),
+                        );
+                    }
+                }
+            }
             if let Some(r) = s.mca_radius_mm {
                 if !(0.4..=3.0).contains(&r) {
                     return bad(
@@ -389,7 +412,8 @@ fn draw_side(d: &mut Draw, params: &GeneratorParams, side: Side) -> SideDraws {
     let tort = d.normal(params.tortuosity_mean, params.tortuosity_sd, 1.08, 1.65);
     let r_ica = d.normal(2.9, 0.45, 1.8, 4.5);
     let r_mca = d.normal(1.35, 0.18, 0.9, 1.9);
-    let ica = ica::IcaDraws::draw(d, params);
+    let mut ica = ica::IcaDraws::draw(d, params);
+    ica.ask_bends(spec.c4_bend_deg, spec.c5_bend_deg);
     let distal = branches::DistalDraws::draw(d, params);
     SideDraws {
         side,

@@ -440,6 +440,55 @@ pub fn morphometry(case: &Case) -> Morphometry {
     )
 }
 
+/// Parts of one vessel closer than this many lumen radii along its centerline are
+/// neighbours, not a fold: [`self_clearance`] only compares points farther apart.
+pub const SELF_CLEARANCE_ARC_RADII: f64 = 3.0;
+
+/// The closest approach of a vessel's lumen to itself: over every pair of centerline
+/// points i < j more than [`SELF_CLEARANCE_ARC_RADII`] × max(rᵢ, rⱼ) apart along the
+/// centerline, the smallest gap |pᵢ − pⱼ| − (rᵢ + rⱼ) between the two tube surfaces.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SelfClearance {
+    /// Smallest surface gap, mm (negative: the lumen overlaps itself).
+    pub gap_mm: f64,
+    /// The pair's point indices.
+    pub points: (usize, usize),
+}
+
+/// The self-clearance of a branch's lumen (see [`SelfClearance`]); `None` when no pair of
+/// points is far enough apart along it (a short branch). O(n²) in the point count.
+///
+/// ```
+/// use anatomy::{self_clearance, Artery, Branch, Label, Side};
+/// # use glam::DVec3;
+/// // A hairpin: two parallel 20 mm limbs 8 mm apart, lumen radius 2 mm: a 4 mm gap.
+/// let mut pts: Vec<DVec3> = (0..=20).map(|k| DVec3::new(k as f64, 0.0, 0.0)).collect();
+/// pts.extend((0..=20).rev().map(|k| DVec3::new(k as f64, 8.0, 0.0)));
+/// let b = Branch { name: "hairpin".into(), label: Label::new(Artery::Ica, Side::Left),
+///     radii_mm: vec![2.0; pts.len()], points_mm: pts, segments: vec![] };
+/// assert!((self_clearance(&b).unwrap().gap_mm - 4.0).abs() < 1e-9);
+/// ```
+pub fn self_clearance(branch: &Branch) -> Option<SelfClearance> {
+    let (p, r) = (&branch.points_mm, &branch.radii_mm);
+    let s = branch.arc_lengths_mm();
+    let mut best: Option<SelfClearance> = None;
+    for i in 0..p.len() {
+        for j in i + 1..p.len() {
+            if s[j] - s[i] <= SELF_CLEARANCE_ARC_RADII * r[i].max(r[j]) {
+                continue;
+            }
+            let gap = p[i].distance(p[j]) - (r[i] + r[j]);
+            if best.is_none_or(|b| gap < b.gap_mm) {
+                best = Some(SelfClearance {
+                    gap_mm: gap,
+                    points: (i, j),
+                });
+            }
+        }
+    }
+    best
+}
+
 /// Summary of a sample of one measure: count, mean, SD, min, max.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Distribution {
