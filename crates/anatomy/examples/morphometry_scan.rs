@@ -95,8 +95,17 @@ fn main() {
     let mut gs = Vec::new();
     let mut fails = 0;
     let mut min_gap = f64::INFINITY;
+    // `SIPHON=drawn` scans the drawn siphon model.
+    let params = GeneratorParams {
+        siphon_model: if std::env::var("SIPHON").is_ok_and(|v| v == "drawn") {
+            SiphonModel::Drawn
+        } else {
+            SiphonModel::Landmarks
+        },
+        ..GeneratorParams::default()
+    };
     for seed in 0..n {
-        match generate(&GeneratorParams::default(), seed) {
+        match generate(&params, seed) {
             Ok(c) => {
                 let m = morphometry(&c);
                 for s in Side::BOTH {

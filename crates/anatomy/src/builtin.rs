@@ -248,17 +248,27 @@ pub const HARD_NAMES: [&str; 20] = [
     "hard19", "hard20",
 ];
 
-/// The generator seed of hard case `k` (0-based).
+/// Seeds of the hard cases: for each k, the first seed from 1001 on (continuing after the
+/// previous case's) whose case generates and whose two siphons both turn ≥ 100° over 10 mm
+/// (with the drawn siphon model and a bend radius ≥ 1.1 lumen radii, only about one side
+/// in four reaches that even with the hard cases' C4 bends; see docs/anatomy.md).
+const HARD_SEEDS: [u64; 20] = [
+    1017, 1046, 1061, 1105, 1106, 1109, 1116, 1120, 1139, 1141, 1148, 1152, 1165, 1172, 1233,
+    1241, 1258, 1271, 1361, 1369,
+];
+
+/// The generator seed of hard case `k` (0-based; `k` wraps around the 20 cases).
 pub const fn hard_seed(k: usize) -> u64 {
-    1001 + k as u64
+    HARD_SEEDS[k % HARD_SEEDS.len()]
 }
 
 /// The generator parameters of hard case `k` (0-based, `hard01` is 0): a test set at the
 /// difficult end of the literature ranges, never beyond them.
 ///
-/// - **Tight siphon loops** on both sides: the V class (the angled genu, tightest bend
-///   radius) with a C4 bend of 104–121° (the literature's 87.2 ± 16.7°, mean + 1 to
-///   + 2 SD), so the largest 10 mm turn is ≥ 100°.
+/// - **Tight siphon loops** on both sides: the drawn siphon model
+///   ([`SiphonModel::Drawn`](crate::SiphonModel::Drawn)), V class (the angled genu, bend
+///   radius 1.1–1.2 lumen radii), C4 bend 104–121° (the literature's 87.2 ± 16.7°, mean
+///   + 1 to + 2 SD); seeds chosen so that both siphons turn ≥ 100° over 10 mm.
 /// - **Tortuous ICAs**: tortuosity 1.40–1.60 (Table 1's upper range: its largest is 1.60).
 /// - **Short M1s**: mean M1 length 15 mm (the literature's 22.5 ± 8.1 mm, ≈ − 1 SD; the
 ///   generator draws SD 4 mm within [10, 21.3] mm about it).
@@ -278,6 +288,7 @@ pub fn hard_params(k: usize) -> GeneratorParams {
         right: side(1.40 + 0.20 * step(k), 104.0 + 17.0 * step(k + 2)),
         left: side(1.60 - 0.20 * step(k + 1), 104.0 + 17.0 * step(k + 4)),
         m1_length_mm: 15.0,
+        siphon_model: crate::generate::SiphonModel::Drawn,
         ..GeneratorParams::default()
     }
 }

@@ -38,7 +38,8 @@ pub use case::{
 };
 pub use error::{AnatomyError, Result};
 pub use generate::{
-    generate, generate_detailed, Generated, GeneratorParams, SideSpec, SideVariant, SiphonShape,
+    generate, generate_detailed, Generated, GeneratorParams, SideSpec, SideVariant, SiphonModel,
+    SiphonShape,
     MAX_TORTUOSITY, MIN_TORTUOSITY,
 };
 pub use io::{

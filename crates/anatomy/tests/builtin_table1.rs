@@ -113,7 +113,38 @@ fn unknown_builtin_names_the_valid_ones() {
     assert!(matches!(err, AnatomyError::Unknown { .. }));
     let msg = err.to_string();
     assert!(
-        msg.contains("vasc13") && msg.contains("vasc01") && msg.contains("vasc12"),
+        msg.contains("vasc13")
+            && msg.contains("vasc01")
+            && msg.contains("vasc12")
+            && msg.contains("hard01"),
         "{msg}"
     );
+}
+
+#[test]
+fn hard_cases_have_tight_loops_tortuous_icas_and_short_m1s() {
+    assert_eq!(anatomy::HARD_NAMES.len(), 20);
+    let mut short = 0;
+    for (k, name) in anatomy::HARD_NAMES.iter().enumerate() {
+        let case = builtin_case(name).unwrap();
+        assert_eq!(case.name, *name);
+        assert_eq!(case.provenance.seed, Some(anatomy::hard_seed(k)));
+        let m = anatomy::morphometry(&case);
+        let p = anatomy::hard_params(k);
+        for side in anatomy::Side::BOTH {
+            let s = m.side(side);
+            let asked = p.side(side).ica_tortuosity.unwrap();
+            let t = s.ica_tortuosity.unwrap();
+            assert!((t - asked).abs() < 0.02, "{name} {side:?}: tortuosity {t}");
+            assert!((1.39..=1.61).contains(&t), "{name} {side:?}: tortuosity {t}");
+            let turn = s.max_turn_10mm_deg.unwrap();
+            assert!(turn >= 100.0, "{name} {side:?}: largest 10 mm turn {turn:.1}°");
+            let m1 = s.m1_length_mm.unwrap();
+            assert!(m1 < 22.5, "{name} {side:?}: M1 {m1:.1} mm");
+            short += (m1 < 16.0) as usize;
+        }
+        assert_eq!(case.targets.len(), 2 * anatomy::TARGETS_PER_SIDE, "{name}");
+    }
+    // Most M1s are short (mean 15 mm, SD 4 mm within [10, 21.3] mm).
+    assert!(short >= 20, "{short} of 40 M1s under 16 mm");
 }

@@ -54,6 +54,7 @@ fn assert_complete(case: &Case, fetal: [bool; 2]) {
                 anatomy::IcaSegment::Cervical,
                 anatomy::IcaSegment::Petrous,
                 anatomy::IcaSegment::Cavernous,
+                anatomy::IcaSegment::Clinoid,
                 anatomy::IcaSegment::Supraclinoid
             ]
         );
@@ -372,6 +373,84 @@ fn terminus_takeoff_angles_match_the_literature() {
             (a - b).abs() < 3.0,
             "MCA take-off 3 mm {a:.1}° vs 5 mm {b:.1}°"
         );
+    }
+}
+
+/// Seeds of the siphon distribution tests (400 sides).
+const SIPHON_SEEDS: u64 = 200;
+
+#[test]
+fn drawn_siphon_bends_match_the_literature() {
+    // CTA of 206 patients (Zhou, Chen & Duan 2015, doi 10.3969/j.issn.2095-4344.2015.15.015):
+    // C4 bend 87.2 ± 16.7°, C5 bend 49.2 ± 16.0°, measured between the straight parts either
+    // side (anatomy::morphometry's C4/C5 on the generator's clinoid marks).
+    let params = GeneratorParams {
+        siphon_model: anatomy::SiphonModel::Drawn,
+        ..GeneratorParams::default()
+    };
+    let (mut c4, mut c5, mut turn) = (vec![], vec![], vec![]);
+    for seed in 0..SIPHON_SEEDS {
+        let m = morphometry(&generate(&params, seed).unwrap());
+        for side in Side::BOTH {
+            let s = m.side(side);
+            c4.push(s.c4_bend_deg.unwrap());
+            c5.push(s.c5_bend_deg.unwrap());
+            turn.push(s.max_turn_10mm_deg.unwrap());
+        }
+    }
+    for (what, values, mean, sd) in [("C4 bend", &c4, 87.2, 16.7), ("C5 bend", &c5, 49.2, 16.0)] {
+        let (m, s) = mean_sd(values);
+        assert!(
+            (m - mean).abs() < sd,
+            "{what}: mean {m:.1}° (literature {mean} ± {sd}°)"
+        );
+        assert!(
+            (0.6 * sd..=1.4 * sd).contains(&s),
+            "{what}: SD {s:.1}° (literature {sd}°)"
+        );
+    }
+    // Tight loops (≥ 100° over 10 mm) stay rare with bends ≥ 1.1 lumen radii (measured ≈ 1 %
+    // of sides; docs/anatomy.md: the realistic rate is not reached), and nothing turns past
+    // the tightest CTA loops (95–110°) by more than a few degrees.
+    let n = turn.len() as f64;
+    let tight = turn.iter().filter(|t| **t >= 100.0).count() as f64 / n;
+    assert!(tight > 0.0 && tight < 0.05, "tight loops on {:.1} % of sides", 100.0 * tight);
+    let max = turn.iter().cloned().fold(0.0, f64::max);
+    assert!(max < 125.0, "largest 10 mm turn {max:.1}°");
+    // The landmark siphon (the default, the built-ins') is unchanged: gentler.
+    let (m_turn, _) = mean_sd(&turn);
+    assert!(m_turn > 55.0, "{m_turn}");
+}
+
+/// The lumen never touches itself: points of one vessel more than 3 radii apart along its
+/// centerline are farther apart than their two radii plus two vessel walls.
+const WALLS_MM: f64 = 0.5;
+
+#[test]
+fn no_lumen_touches_itself_over_many_seeds() {
+    let check = |c: &Case, what: &str| {
+        for b in &c.tree.branches {
+            if let Some(g) = anatomy::self_clearance(b) {
+                assert!(
+                    g.gap_mm > WALLS_MM,
+                    "{what}: {} comes within {:.2} mm of itself (points {:?})",
+                    b.name,
+                    g.gap_mm,
+                    g.points
+                );
+            }
+        }
+    };
+    let drawn = GeneratorParams {
+        siphon_model: anatomy::SiphonModel::Drawn,
+        ..GeneratorParams::default()
+    };
+    for seed in 0..SIPHON_SEEDS {
+        check(&default_case(seed), &format!("seed {seed}"));
+        check(&generate(&drawn, seed).unwrap(), &format!("drawn siphon, seed {seed}"));
+    }
+    for name in anatomy::BUILTIN_NAMES.iter().chain(&anatomy::HARD_NAMES) {
+        check(&anatomy::builtin_case(name).unwrap(), name);
     }
 }
 

@@ -6,7 +6,7 @@
 use glam::{DQuat, DVec3};
 
 use super::curves::{catmull_rom, cumulative, perpendicular, resample, resample_with, smoothstep};
-use super::{Draw, GeneratorParams, SideDraws, SiphonShape};
+use super::{Draw, GeneratorParams, SideDraws, SiphonModel, SiphonShape};
 use crate::error::{AnatomyError, Result};
 use crate::morphometry::tortuosity;
 use crate::tree::{IcaSegment, SegmentMark};
@@ -38,8 +38,13 @@ const SKULL_BASE_RESTORE: f64 = 0.5;
 const NATURAL_MIN_BEND: f64 = 1.6;
 /// Iteration cap of the bend relaxation (it typically needs a few dozen).
 const RELAX_MAX_ITERATIONS: usize = 400;
-/// The siphon keeps its drawn shape whatever the knob; the knob's weight fades in over this
-/// arc before the cavernous segment, mm.
+/// How much the siphon's bends (genu to terminus) follow a knob below 1: its curvature is
+/// scaled by 1 − SIPHON_FOLLOW × (1 − gain), and never tightened above 1. An acute siphon
+/// goes with a tortuous ICA (cadaveric morphometry of 56 ICAs, PMC5639169: the siphon angle
+/// correlates positively with the other bends), and Table 1's straightest ICAs (1.10) leave
+/// no room for a full literature siphon; 0.5 is an assumption.
+const SIPHON_FOLLOW: f64 = 0.5;
+/// The siphon's weight fades in over this arc before the genu, mm.
 const SIPHON_KEEP_RAMP_MM: f64 = 5.0;
 /// Dense sampling step of the natural course, mm.
 const DENSE_STEP_MM: f64 = 0.5;
@@ -66,17 +71,17 @@ pub(crate) const C5_RANGE_DEG: (f64, f64) = (
     C5_BEND_DEG.0 + 2.5 * C5_BEND_DEG.1,
 );
 /// Smallest siphon bend radius, in lumen radii: the lumen (radius r) must fit inside the
-/// bend with a margin, so the centreline's bend radius is at least 1.3 r (the inner wall's
-/// radius of curvature ≥ 0.3 r). Not scaled by the shape knob (the siphon keeps its drawn
+/// bend with a margin, so the centreline's bend radius is at least 1.2 r (the inner wall's
+/// radius of curvature ≥ 0.2 r). Not scaled by the shape knob (the siphon keeps its drawn
 /// shape; see [`shaped`]).
-pub(crate) const SIPHON_MIN_BEND: f64 = 1.3;
+pub(crate) const SIPHON_MIN_BEND: f64 = 1.1;
 /// Genu (C4 bend) radius per siphon class, in lumen radii (mean, SD, lower clamp, upper
 /// clamp). Assumption calibrated on the largest 10 mm turn: the V class (the angled genu,
 /// 30.7 % of sides in the CTA series above) gets a bend of 1.3–1.6 radii, which makes the
 /// tight loops (≥ 100° over 10 mm); U and S a round genu, C an open one.
 fn genu_radius_factor(shape: SiphonShape) -> (f64, f64, f64, f64) {
     match shape {
-        SiphonShape::V => (1.4, 0.08, SIPHON_MIN_BEND, 1.6),
+        SiphonShape::V => (1.12, 0.03, SIPHON_MIN_BEND, 1.2),
         SiphonShape::U => (2.1, 0.2, 1.8, 2.6),
         SiphonShape::S => (2.1, 0.2, 1.8, 2.6),
         SiphonShape::C => (2.8, 0.25, 2.3, 3.4),
@@ -124,6 +129,51 @@ impl Turtle {
 /// Point spacing of the drawn siphon, mm.
 const TURTLE_STEP_MM: f64 = 1.0;
 
+/// Siphon landmark templates (dy, dz) in mm relative to the clinoid point (C6 start),
+/// ordered from distal (just below the clinoid: the anterior genu) to proximal (the top of
+/// the posterior bend, where the ascending cavernous segment turns forward). The petrous
+/// apex (foramen lacerum) lies [`LACERUM_BELOW_BEND`] below the last point.
+fn siphon_template(shape: SiphonShape) -> &'static [(f64, f64)] {
+    match shape {
+        SiphonShape::U => &[
+            (-5.0, -2.5),
+            (-6.5, -6.0),
+            (-4.5, -9.5),
+            (1.0, -11.0),
+            (7.0, -11.0),
+            (11.0, -12.5),
+        ],
+        SiphonShape::V => &[
+            (-4.5, -3.0),
+            (-5.5, -6.5),
+            (-1.0, -10.0),
+            (4.5, -13.0),
+            (9.0, -15.5),
+        ],
+        SiphonShape::C => &[
+            (-5.5, -2.0),
+            (-8.0, -6.0),
+            (-7.0, -11.0),
+            (-2.5, -14.5),
+            (3.5, -16.0),
+            (9.0, -16.5),
+        ],
+        SiphonShape::S => &[
+            (-5.0, -2.5),
+            (-6.5, -6.5),
+            (-3.0, -9.5),
+            (2.0, -8.5),
+            (6.0, -10.5),
+            (7.5, -14.5),
+            (11.0, -17.0),
+        ],
+    }
+}
+
+/// Offset (dy, dz) of the petrous apex from the last siphon landmark, mm: the ascending
+/// cavernous segment rises about 7 mm from the foramen lacerum to the posterior bend.
+const LACERUM_BELOW_BEND: (f64, f64) = (1.5, -7.0);
+
 /// Random draws for the siphon (lacerum to clinoid), see [`draw_siphon`].
 #[derive(Clone, Debug)]
 struct SiphonDraws {
@@ -137,9 +187,9 @@ struct SiphonDraws {
     /// wider than the tightest genu).
     c5_radius_factor: f64,
     /// Straight clinoid (C5) segment between the two bends, mm (assumption: C5 is the short
-    /// segment between the proximal and distal dural rings, ≈ 5 mm; Bouthillier 1996).
+    /// segment between the proximal and distal dural rings, a few mm; Bouthillier 1996).
     clinoid_mm: f64,
-    /// Straight horizontal cavernous segment before the genu, mm (assumption ≈ 10 mm, so that
+    /// Straight horizontal cavernous segment before the genu, mm (assumption ≈ 5 mm, so that
     /// cavernous start → terminus stays near the literature's 33 ± 6 mm).
     horizontal_mm: f64,
     /// S class only: each half of the extra double bend in the horizontal segment, degrees.
@@ -150,8 +200,8 @@ struct SiphonDraws {
     /// Ascending cavernous direction: posterior (y) and lateral (ℓ) parts of (ℓ, y, 1).
     ascending_dy: f64,
     ascending_dl: f64,
-    /// Ascending cavernous length from the foramen lacerum to the posterior bend, mm
-    /// (it rises about 7 mm).
+    /// Straight ascending cavernous length from the foramen lacerum to the posterior bend, mm
+    /// (it rises about 7 mm, with the bend's arc).
     ascending_mm: f64,
 }
 
@@ -161,6 +211,11 @@ pub(crate) struct IcaDraws {
     terminus: DVec3,
     supraclinoid_dir: DVec3,
     supraclinoid_len: f64,
+    siphon_scale: f64,
+    siphon_jitter: [(f64, f64); 8],
+    lacerum_ell: f64,
+    lacerum_dy: f64,
+    lacerum_dz: f64,
     siphon: SiphonDraws,
     petrous_h_len: f64,
     petrous_h_dir: DVec3,
@@ -175,7 +230,9 @@ pub(crate) struct IcaDraws {
 }
 
 impl IcaDraws {
-    pub(crate) fn draw(d: &mut Draw, params: &GeneratorParams) -> Self {
+    /// Draw from `d`; the drawn siphon's values come from their own stream `ds`, so that
+    /// the landmark siphon's cases do not change with them.
+    pub(crate) fn draw(d: &mut Draw, ds: &mut Draw, params: &GeneratorParams) -> Self {
         let terminus = DVec3::new(
             d.normal(13.0, 1.0, 11.0, 15.0),
             d.normal(0.0, 1.5, -3.0, 3.0),
@@ -188,18 +245,26 @@ impl IcaDraws {
         )
         .normalize();
         let supraclinoid_len = d.normal(12.0, 2.0, 9.0, 16.0);
+        let siphon_scale = d.normal(1.3, 0.1, 1.1, 1.5);
+        let mut siphon_jitter = [(0.0, 0.0); 8];
+        for j in &mut siphon_jitter {
+            *j = (d.normal(0.0, 0.5, -1.0, 1.0), d.normal(0.0, 0.5, -1.0, 1.0));
+        }
+        let lacerum_ell = d.normal(12.5, 1.0, 10.5, 14.5);
+        let lacerum_dy = d.normal(0.0, 1.0, -1.5, 1.5);
+        let lacerum_dz = d.normal(0.0, 1.0, -2.0, 2.0);
         let siphon = SiphonDraws {
-            c4_deg: d.normal(C4_BEND_DEG.0, C4_BEND_DEG.1, C4_RANGE_DEG.0, C4_RANGE_DEG.1),
-            c5_deg: d.normal(C5_BEND_DEG.0, C5_BEND_DEG.1, C5_RANGE_DEG.0, C5_RANGE_DEG.1),
-            genu_z: d.normal(0.0, 1.0, -2.5, 2.5),
-            c5_radius_factor: d.normal(1.8, 0.15, 1.5, 2.2),
-            clinoid_mm: d.normal(5.0, 1.0, 3.5, 7.0),
-            horizontal_mm: d.normal(10.0, 2.0, 6.0, 14.0),
-            double_bend_deg: d.normal(30.0, 5.0, 20.0, 40.0),
-            posterior_radius_mm: d.normal(6.0, 1.0, 4.5, 8.0),
-            ascending_dy: d.normal(-0.2, 0.1, -0.4, 0.0),
-            ascending_dl: d.normal(0.0, 0.1, -0.2, 0.2),
-            ascending_mm: d.normal(7.0, 1.0, 5.0, 9.0),
+            c4_deg: ds.normal(C4_BEND_DEG.0, C4_BEND_DEG.1, C4_RANGE_DEG.0, C4_RANGE_DEG.1),
+            c5_deg: ds.normal(C5_BEND_DEG.0, C5_BEND_DEG.1, C5_RANGE_DEG.0, C5_RANGE_DEG.1),
+            genu_z: ds.normal(0.0, 1.0, -2.5, 2.5),
+            c5_radius_factor: ds.normal(1.8, 0.15, 1.5, 2.2),
+            clinoid_mm: ds.normal(4.0, 1.0, 2.5, 6.0),
+            horizontal_mm: ds.normal(5.0, 1.5, 2.0, 8.0),
+            double_bend_deg: ds.normal(30.0, 5.0, 20.0, 40.0),
+            posterior_radius_mm: ds.normal(4.5, 0.8, 3.5, 6.0),
+            ascending_dy: ds.normal(-0.2, 0.1, -0.4, 0.0),
+            ascending_dl: ds.normal(0.0, 0.1, -0.2, 0.2),
+            ascending_mm: ds.normal(5.0, 1.0, 3.5, 7.0),
         };
         let petrous_h_len = d.normal(20.0, 2.5, 15.0, 25.0);
         let petrous_h_dir = DVec3::new(
@@ -221,6 +286,11 @@ impl IcaDraws {
             terminus,
             supraclinoid_dir,
             supraclinoid_len,
+            siphon_scale,
+            siphon_jitter,
+            lacerum_ell,
+            lacerum_dy,
+            lacerum_dz,
             siphon,
             petrous_h_len,
             petrous_h_dir,
@@ -268,10 +338,16 @@ struct Natural {
     skull_base_frame: DQuat,
     /// Weight in [0, 1] (per turn) that keeps the natural shape near the terminus.
     keep: Vec<f64>,
+    /// Weight in [0, 1] (per turn) of the drawn siphon (genu to terminus), whose bends follow
+    /// the knob only below 1 and only by [`SIPHON_FOLLOW`].
+    siphon: Vec<f64>,
     /// Cervical coil envelope and phase (rad) at each point (envelope 0 outside the coil).
     coil: Vec<(f64, f64)>,
-    /// Dense indices where the petrous, cavernous, clinoid and supraclinoid segments start.
+    /// Dense indices where the petrous, cavernous, clinoid and supraclinoid segments start
+    /// (the landmark siphon has no clinoid mark: it repeats the supraclinoid one).
     marks: [usize; 4],
+    /// Whether the siphon is the drawn one (else the landmark siphon; no clinoid mark).
+    drawn: bool,
     /// +1 or −1: the coil's winding sense.
     coil_handedness: f64,
 }
@@ -337,27 +413,56 @@ fn radius_at(s: f64, len: f64, s_cav: f64, r0: f64, r_end: f64, taper: f64) -> f
 /// direction): the C5 bend, the clinoid segment, the C4 genu, the horizontal cavernous
 /// segment (with the S class's double bend), the posterior bend and the ascending cavernous
 /// segment. Each bend is a circular arc whose angle is the drawn one, so the morphometry's
-/// C4/C5 readings between the straight parts recover the draws. `r_sip` is an upper bound
-/// of the siphon's lumen radius, mm. Returns the points from `c6` to the lacerum and the
-/// index of the clinoid mark in them (0.5 mm distal to the genu).
-fn draw_siphon(sd: &SideDraws, c6: DVec3, r_sip: f64) -> (Vec<DVec3>, usize) {
+/// C4/C5 readings between the straight parts recover the draws. Bend radii are factors of
+/// an upper bound of the lumen radius where they end (the taper is at most `taper` mm per
+/// mm). Returns the points from `c6` to the lacerum, the index of the clinoid mark in them
+/// (0.5 mm distal to the genu) and that of the genu's proximal end.
+fn draw_siphon(sd: &SideDraws, c6: DVec3, taper: f64) -> (Vec<DVec3>, usize, usize) {
+    // The taper spreads min(L, TAPER_SPAN_MM) × taper over the cavernous-to-terminus length
+    // L (radius_at): walk once with the steepest slope, then with the one the walked L gives.
+    let first = walk_siphon(sd, c6, taper, taper);
+    let l = cumulative(&first.0).last().unwrap() + sd.ica.supraclinoid_len;
+    walk_siphon(sd, c6, taper, taper * l.min(TAPER_SPAN_MM) / l)
+}
+
+/// [`draw_siphon`] for a lumen radius growing by at most `slope` mm per mm from the terminus.
+fn walk_siphon(sd: &SideDraws, c6: DVec3, taper: f64, slope: f64) -> (Vec<DVec3>, usize, usize) {
     let s = &sd.ica.siphon;
+    let (r0, r_end) = (sd.ica_radius_mm, sd.ica_terminus_radius_mm());
+    // The lumen radius tapers toward the terminus by at most `taper` mm per mm, so at
+    // `d` mm from it the radius is at most this (radius_at).
+    let r_sip = (r_end + taper * TAPER_SPAN_MM).clamp(r0.min(r_end), r0.max(r_end));
     let mut tu = Turtle {
         points: vec![c6],
         dir: sd.ica.supraclinoid_dir,
     };
+    let mut walked = sd.ica.supraclinoid_len;
+    // The radius of a bend of `angle` (rad) whose far end is `walked` + R·angle from the
+    // terminus, as `factor` lumen radii there: R = f·(r_end + taper·(w + R·θ)).
+    let bend_radius = |walked: f64, angle: f64, factor: f64| {
+        let r = factor * (r_end + slope * walked) / (1.0 - factor * slope * angle).max(0.5);
+        r.min(factor * r_sip)
+    };
+    let (mean, sdev, lo, hi) = genu_radius_factor(sd.siphon_shape);
+    let genu_factor = (mean + sdev * s.genu_z).clamp(lo, hi);
     // Every siphon bend turns the distal direction anteriorly as one walks back (−y).
-    tu.arc(
-        s.c5_deg.to_radians(),
-        r_sip * s.c5_radius_factor.max(SIPHON_MIN_BEND),
-        -DVec3::Y,
-    );
-    tu.straight(s.clinoid_mm - CLINOID_MARK_MM);
+    let c5 = s.c5_deg.to_radians();
+    let r5 = bend_radius(walked, c5, s.c5_radius_factor.min(genu_factor).max(SIPHON_MIN_BEND));
+    tu.arc(c5, r5, -DVec3::Y);
+    walked += r5 * c5;
+    let clinoid_mm = if sd.siphon_shape == SiphonShape::V {
+        // The angled genu: the C4 and C5 bends close together.
+        V_CLINOID_MM
+    } else {
+        s.clinoid_mm
+    };
+    tu.straight(clinoid_mm - CLINOID_MARK_MM);
     let clinoid = tu.points.len() - 1;
     tu.straight(CLINOID_MARK_MM);
-    let (mean, sdev, lo, hi) = genu_radius_factor(sd.siphon_shape);
-    let genu = r_sip * (mean + sdev * s.genu_z).clamp(lo, hi);
-    tu.arc(s.c4_deg.to_radians(), genu, -DVec3::Y);
+    walked += clinoid_mm;
+    let c4 = s.c4_deg.to_radians();
+    tu.arc(c4, bend_radius(walked, c4, genu_factor), -DVec3::Y);
+    let genu_start = tu.points.len() - 1;
     if sd.siphon_shape == SiphonShape::S {
         // The double siphon: an extra down-and-up bend in the horizontal segment.
         let r = 2.0 * r_sip;
@@ -378,20 +483,59 @@ fn draw_siphon(sd: &SideDraws, c6: DVec3, r_sip: f64) -> (Vec<DVec3>, usize) {
         ascending,
     );
     tu.straight(s.ascending_mm);
-    (tu.points, clinoid)
+    (tu.points, clinoid, genu_start)
 }
+
+/// V class: length of the straight clinoid segment between the genu and the C5 bend, mm
+/// (the angled genu, where the two bends nearly merge; assumption).
+const V_CLINOID_MM: f64 = 1.0;
 
 /// The clinoid mark sits this far distal to the end of the genu, mm (so the clinoid
 /// direction, read on ± 0.5 mm about it, lies on the straight clinoid segment).
 const CLINOID_MARK_MM: f64 = 0.5;
 
-fn natural(sd: &SideDraws, taper: f64) -> Natural {
+/// The landmark siphon (the generator's siphon before issue 11, kept for the built-ins):
+/// points from `c6` back to the lacerum (`c6` first).
+fn landmark_siphon(sd: &SideDraws, c6: DVec3) -> Vec<DVec3> {
+    let a = &sd.ica;
+    let template = siphon_template(sd.siphon_shape);
+    let n = template.len();
+    let (last_dy, last_dz) = template[n - 1];
+    let la = DVec3::new(
+        a.lacerum_ell,
+        c6.y + a.siphon_scale * last_dy + LACERUM_BELOW_BEND.0 + a.lacerum_dy,
+        c6.z + a.siphon_scale * last_dz + LACERUM_BELOW_BEND.1 + a.lacerum_dz,
+    );
+    let mut siphon: Vec<DVec3> = template
+        .iter()
+        .enumerate()
+        .map(|(i, (dy, dz))| {
+            let f = (i + 1) as f64 / (n + 1) as f64;
+            let ell = c6.x + 0.5 + f * (la.x - c6.x - 0.5);
+            let (jy, jz) = a.siphon_jitter[i];
+            DVec3::new(
+                ell,
+                c6.y + a.siphon_scale * dy + 0.4 * jy,
+                c6.z + a.siphon_scale * dz + 0.4 * jz,
+            )
+        })
+        .collect();
+    siphon.insert(0, c6);
+    siphon.push(la);
+    siphon
+}
+
+fn natural(sd: &SideDraws, taper: f64, drawn: bool) -> Natural {
     let a = &sd.ica;
     let t = a.terminus;
     let c6 = t - a.supraclinoid_dir * a.supraclinoid_len;
     let (r0, r_end) = (sd.ica_radius_mm, sd.ica_terminus_radius_mm());
-    let r_sip = (r_end + taper * TAPER_SPAN_MM).clamp(r0.min(r_end), r0.max(r_end));
-    let (siphon, clinoid) = draw_siphon(sd, c6, r_sip);
+    let (siphon, clinoid, genu_start) = if drawn {
+        let (p, c, g) = draw_siphon(sd, c6, taper);
+        (p, Some(c), Some(g))
+    } else {
+        (landmark_siphon(sd, c6), None, None)
+    };
     let la = *siphon.last().unwrap();
     let gp = la + a.petrous_h_dir * a.petrous_h_len;
     let sb = gp + DVec3::new(0.5, 1.0, -a.petrous_v_len);
@@ -402,19 +546,22 @@ fn natural(sd: &SideDraws, taper: f64) -> Natural {
 
     let mut ctrl = vec![o - (c1 - o).normalize() * 10.0, o, c1, c2, sb, gp];
     // ctrl[6] is the lacerum; the clinoid mark's control index follows from it.
-    let clinoid_ctrl = ctrl.len() + siphon.len() - 1 - clinoid;
+    let to_ctrl = |k: usize| ctrl.len() + siphon.len() - 1 - k;
+    let (clinoid_ctrl, genu_ctrl) = (clinoid.map(to_ctrl), genu_start.map(to_ctrl));
     ctrl.extend(siphon.iter().rev());
     ctrl.push(t);
     ctrl.push(t + a.supraclinoid_dir * 10.0);
     // Stage 1: a ≈1 mm spline through the landmarks; cmarks[k] is the index of ctrl[k + 1]
     // (o = 0, c1, c2, sb = 3, gp, la = 5, …, c6 = second to last).
     let (coarse, cmarks) = catmull_rom(&ctrl, 1.0);
+    let supraclinoid = cmarks[cmarks.len() - 2];
     let coarse_marks = [
         cmarks[3],
         cmarks[5],
-        cmarks[clinoid_ctrl - 1],
-        cmarks[cmarks.len() - 2],
+        clinoid_ctrl.map_or(supraclinoid, |c| cmarks[c - 1]),
+        supraclinoid,
     ];
+    let coarse_genu = genu_ctrl.map(|g| cmarks[g - 1]);
     // Stage 2: widen any bend tighter than NATURAL_MIN_BEND lumen radii below the
     // cavernous segment, SIPHON_MIN_BEND in the siphon.
     let cum = cumulative(&coarse);
@@ -423,7 +570,7 @@ fn natural(sd: &SideDraws, taper: f64) -> Natural {
     let r_min: Vec<f64> = cum
         .iter()
         .map(|s| {
-            let f = if *s > s_cav + 1.0 {
+            let f = if drawn && *s > s_cav + 1.0 {
                 SIPHON_MIN_BEND
             } else {
                 NATURAL_MIN_BEND
@@ -440,6 +587,7 @@ fn natural(sd: &SideDraws, taper: f64) -> Natural {
     ctrl.push(relaxed[k - 1] * 2.0 - relaxed[k - 2]);
     let (points, dmarks) = catmull_rom(&ctrl, DENSE_STEP_MM);
     let marks = coarse_marks.map(|m| dmarks[m]);
+    let genu = coarse_genu.map(|g| dmarks[g]);
 
     let cum = cumulative(&points);
     let total = *cum.last().unwrap();
@@ -475,15 +623,20 @@ fn natural(sd: &SideDraws, taper: f64) -> Natural {
     // lacerum on: its bends are drawn from the literature) and below the skull base (the
     // cervical segment keeps its shape; only its coil changes).
     let s_sb = cum[marks[0]];
+    // (no drawn siphon: nothing is kept beyond the end and the neck)
+    let s_genu = genu.map_or(f64::INFINITY, |g| cum[g]);
     let keep = cum[1..cum.len() - 1]
         .iter()
         .map(|s| {
             let end =
                 smoothstep((s - (total - END_KEEP_FROM_MM)) / (END_KEEP_FROM_MM - END_KEEP_TO_MM));
             let neck = smoothstep((s_sb - s) / 5.0);
-            let siphon = smoothstep((s - (s_cav - SIPHON_KEEP_RAMP_MM)) / SIPHON_KEEP_RAMP_MM);
-            end.max(neck).max(siphon)
+            end.max(neck)
         })
+        .collect();
+    let siphon = cum[1..cum.len() - 1]
+        .iter()
+        .map(|s| smoothstep((s - (s_genu - SIPHON_KEEP_RAMP_MM)) / SIPHON_KEEP_RAMP_MM))
         .collect();
     // Helical coil over [25 mm, skull base − 8 mm] of the cervical segment.
     let (sa, sbm) = (25.0, cum[marks[0]] - 8.0);
@@ -507,8 +660,10 @@ fn natural(sd: &SideDraws, taper: f64) -> Natural {
         end_frame: frame,
         skull_base_frame,
         keep,
+        siphon,
         coil,
         marks,
+        drawn,
         coil_handedness: if a.coil_right_handed { 1.0 } else { -1.0 },
     }
 }
@@ -535,6 +690,11 @@ fn curvature_gain(k: f64) -> f64 {
 /// (k − 1) × [`COIL_MM_PER_KNOB`] is added.
 fn shaped(nat: &Natural, k: f64) -> Vec<DVec3> {
     let g = curvature_gain(k);
+    let gs = if g < 1.0 {
+        1.0 - SIPHON_FOLLOW * (1.0 - g)
+    } else {
+        1.0
+    };
     let n = nat.points.len();
     let mut pts = vec![DVec3::ZERO; n];
     pts[n - 1] = nat.points[n - 1];
@@ -547,8 +707,9 @@ fn shaped(nat: &Natural, k: f64) -> Vec<DVec3> {
         // Turn j goes from segment j to segment j + 1; undo it (scaled) to get segment j.
         let (angle, local_axis) = nat.turns[j];
         if angle != 0.0 {
-            let e = nat.keep[j];
-            let w = g + (1.0 - g) * e;
+            let (e, m) = (nat.keep[j], nat.siphon[j]);
+            let free = g * (1.0 - m) + gs * m;
+            let w = free + (1.0 - free) * e;
             let axis = frame * local_axis;
             frame = (DQuat::from_axis_angle(axis, -w * angle) * frame).normalize();
         }
@@ -570,7 +731,12 @@ fn shaped(nat: &Natural, k: f64) -> Vec<DVec3> {
     // neck stays lateral to and behind the terminus as in the natural course.
     let shift =
         (nat.points[sb] - pts[sb]) * DVec3::new(SKULL_BASE_RESTORE, SKULL_BASE_RESTORE, 0.0);
-    let (s_sb, s_keep) = (nat.arc[sb], nat.arc[nat.marks[1]] - SIPHON_KEEP_RAMP_MM);
+    let s_keep = if nat.drawn {
+        nat.arc[nat.marks[1]] - SIPHON_KEEP_RAMP_MM
+    } else {
+        nat.arc[n - 1] - END_KEEP_FROM_MM
+    };
+    let s_sb = nat.arc[sb];
     for (p, s) in pts.iter_mut().zip(&nat.arc) {
         let f = if *s <= s_sb {
             1.0
@@ -670,7 +836,11 @@ pub(crate) fn build_ica(
     params: &GeneratorParams,
     spacing: f64,
 ) -> Result<BuiltIca> {
-    let nat = natural(sd, params.ica_taper_mm_per_mm);
+    let nat = natural(
+        sd,
+        params.ica_taper_mm_per_mm,
+        params.siphon_model == SiphonModel::Drawn,
+    );
     let knob = match solve_knob(&nat, sd.target_tortuosity, spacing) {
         Ok(k) => k,
         Err((lo, hi)) if !sd.target_is_asked => {
@@ -711,7 +881,7 @@ pub(crate) fn build_ica(
             .unwrap_or(n - 2)
             .clamp(1, n - 2)
     };
-    let segments = vec![
+    let mut segments = vec![
         SegmentMark {
             segment: IcaSegment::Cervical,
             start_point: 0,
@@ -725,14 +895,19 @@ pub(crate) fn build_ica(
             start_point: mark(nat.marks[1]),
         },
         SegmentMark {
-            segment: IcaSegment::Clinoid,
-            start_point: mark(nat.marks[2]),
-        },
-        SegmentMark {
             segment: IcaSegment::Supraclinoid,
             start_point: mark(nat.marks[3]),
         },
     ];
+    if nat.drawn {
+        segments.insert(
+            3,
+            SegmentMark {
+                segment: IcaSegment::Clinoid,
+                start_point: mark(nat.marks[2]),
+            },
+        );
+    }
     let reached = tortuosity(&points).unwrap_or(f64::NAN);
     Ok(BuiltIca {
         points,

@@ -83,6 +83,22 @@ impl SiphonShape {
     ];
 }
 
+/// How the generator draws the cavernous siphon.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SiphonModel {
+    /// Splines through per-class landmark templates, scaled with the ICA's shape knob (the
+    /// built-ins' siphon; its C4 bend reads ≈ 20° below the literature and it has no loop
+    /// ≥ 100° over 10 mm).
+    #[default]
+    Landmarks,
+    /// Circular-arc bends drawn from the CTA literature (C4 87.2 ± 16.7°, C5
+    /// 49.2 ± 16.0°; see `docs/anatomy.md`), the V class with the tightest genu, kept
+    /// (not tightened) by the shape knob; the ICA gets a clinoid segment mark. Used by the
+    /// hard cases.
+    Drawn,
+}
+
 /// What to ask of one side; every `None` is drawn from the seed.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -140,6 +156,8 @@ pub struct GeneratorParams {
     pub m1_length_mm: f64,
     /// ICA radius taper from the cavernous segment to the terminus, mm per mm; default 0.04.
     pub ica_taper_mm_per_mm: f64,
+    /// How the siphon is drawn; default [`SiphonModel::Landmarks`].
+    pub siphon_model: SiphonModel,
 }
 
 impl Default for GeneratorParams {
@@ -157,6 +175,7 @@ impl Default for GeneratorParams {
             cervical_length_mm: 85.0,
             m1_length_mm: 22.5,
             ica_taper_mm_per_mm: 0.04,
+            siphon_model: SiphonModel::Landmarks,
         }
     }
 }
@@ -374,6 +393,9 @@ pub(crate) struct SharedDraws {
     pub junction_dz_mm: f64,
 }
 
+/// Mixed into the seed of the drawn siphon's random stream.
+const SIPHON_STREAM: u64 = 0x5199_0A11_C4C5_0011;
+
 /// Seeded sampling helpers.
 pub(crate) struct Draw(ChaCha8Rng);
 
@@ -395,7 +417,7 @@ impl Draw {
     }
 }
 
-fn draw_side(d: &mut Draw, params: &GeneratorParams, side: Side) -> SideDraws {
+fn draw_side(d: &mut Draw, ds: &mut Draw, params: &GeneratorParams, side: Side) -> SideDraws {
     let spec = params.side(side);
     let f = params.siphon_shape_frequencies;
     let u = d.uniform(0.0, f.iter().sum());
@@ -412,7 +434,7 @@ fn draw_side(d: &mut Draw, params: &GeneratorParams, side: Side) -> SideDraws {
     let tort = d.normal(params.tortuosity_mean, params.tortuosity_sd, 1.08, 1.65);
     let r_ica = d.normal(2.9, 0.45, 1.8, 4.5);
     let r_mca = d.normal(1.35, 0.18, 0.9, 1.9);
-    let mut ica = ica::IcaDraws::draw(d, params);
+    let mut ica = ica::IcaDraws::draw(d, ds, params);
     ica.ask_bends(spec.c4_bend_deg, spec.c5_bend_deg);
     let distal = branches::DistalDraws::draw(d, params);
     SideDraws {
@@ -446,8 +468,11 @@ pub fn generate_detailed(params: &GeneratorParams, seed: u64) -> Result<Generate
         junction_dy_mm: d.normal(-8.0, 1.2, -11.0, -5.0),
         junction_dz_mm: d.normal(4.5, 1.2, 1.5, 7.5),
     };
-    let right = draw_side(&mut d, params, Side::Right);
-    let left = draw_side(&mut d, params, Side::Left);
+    // The drawn siphon's values come from a stream of their own (the landmark siphon's
+    // cases stay what they were).
+    let mut ds = Draw(ChaCha8Rng::seed_from_u64(seed ^ SIPHON_STREAM));
+    let right = draw_side(&mut d, &mut ds, params, Side::Right);
+    let left = draw_side(&mut d, &mut ds, params, Side::Left);
     // Explicit hypoplastic-A1 requests override the draw (both sides may be asked).
     let mut hyp_sides = [
         hyp && hyp_side == Side::Right,

@@ -22,9 +22,9 @@ pub struct Args {
     /// and the paper's values; keys in docs/anatomy.md).
     #[arg(long)]
     pub json: bool,
-    /// Measure these cases instead of the built-ins (built-in names or case JSON files;
-    /// repeat the flag or separate with commas).
-    #[arg(long = "case", value_delimiter = ',')]
+    /// Measure these cases instead of the built-ins (built-in names, `hard` for the hard
+    /// cases hard01 … hard20, or case JSON files; repeat the flag or separate with commas).
+    #[arg(long = "case", visible_alias = "cases", value_delimiter = ',')]
     pub cases: Vec<String>,
 }
 
@@ -146,8 +146,15 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             });
         }
     } else {
-        for name in &args.cases {
-            let case = load_case(name)?;
+        let names = args.cases.iter().flat_map(|n| {
+            if n == "hard" {
+                ::anatomy::HARD_NAMES.iter().map(|h| h.to_string()).collect()
+            } else {
+                vec![n.clone()]
+            }
+        });
+        for name in names {
+            let case = load_case(&name)?;
             rows.push(Row {
                 measured: morphometry(&case),
                 split: None,
