@@ -249,12 +249,12 @@ pub const HARD_NAMES: [&str; 20] = [
 ];
 
 /// Seeds of the hard cases: for each k, the first seed from 1001 on (continuing after the
-/// previous case's) whose case generates and whose two siphons both turn ≥ 100° over 10 mm
-/// (with the drawn siphon model and a bend radius ≥ 1.1 lumen radii, only about one side
+/// previous case's) whose case generates, whose two siphons both turn ≥ 100° over 10 mm
+/// and whose lumens keep 0.5 mm clear of themselves (`examples/hard_seeds.rs`; with the drawn siphon model and a bend radius ≥ 1.1 lumen radii, only about one side
 /// in four reaches that even with the hard cases' C4 bends; see docs/anatomy.md).
 const HARD_SEEDS: [u64; 20] = [
-    1017, 1046, 1061, 1105, 1106, 1109, 1116, 1120, 1139, 1141, 1148, 1152, 1165, 1172, 1233,
-    1241, 1258, 1271, 1361, 1369,
+    1017, 1046, 1061, 1105, 1106, 1109, 1116, 1128, 1141, 1142, 1148, 1152, 1165, 1172, 1233, 1241,
+    1258, 1271, 1361, 1369,
 ];
 
 /// The generator seed of hard case `k` (0-based; `k` wraps around the 20 cases).
@@ -311,7 +311,10 @@ pub fn builtin_case(name: &str) -> Result<Case> {
         AnatomyError::Invalid(format!("built-in case {name} could not be generated: {e}"))
     };
     if let Some(k) = HARD_NAMES.iter().position(|n| *n == name) {
-        return HARD[k].get_or_init(|| build_hard(k)).clone().map_err(|e| failed(&e));
+        return HARD[k]
+            .get_or_init(|| build_hard(k))
+            .clone()
+            .map_err(|e| failed(&e));
     }
     let Some(k) = BUILTIN_NAMES.iter().position(|n| *n == name) else {
         return Err(AnatomyError::Unknown {

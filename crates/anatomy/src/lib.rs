@@ -29,8 +29,8 @@ mod tree;
 
 pub use augment::{augment, augment_factors, scale, scale_center};
 pub use builtin::{
-    builtin_case, builtin_params, hard_params, hard_seed, BuiltinSpec, BUILTIN_NAMES, BUILTIN_SPECS,
-    HARD_NAMES,
+    builtin_case, builtin_params, hard_params, hard_seed, BuiltinSpec, BUILTIN_NAMES,
+    BUILTIN_SPECS, HARD_NAMES,
 };
 pub use case::{
     standard_insertion, standard_targets, Case, Insertion, Provenance, Target, CASE_FORMAT_VERSION,
@@ -39,8 +39,7 @@ pub use case::{
 pub use error::{AnatomyError, Result};
 pub use generate::{
     generate, generate_detailed, Generated, GeneratorParams, SideSpec, SideVariant, SiphonModel,
-    SiphonShape,
-    MAX_TORTUOSITY, MIN_TORTUOSITY,
+    SiphonShape, MAX_TORTUOSITY, MIN_TORTUOSITY,
 };
 pub use io::{
     assemble, build_case, check_manifold, curve_files, curve_format, enclosed_volume_mm3,
@@ -58,8 +57,9 @@ pub use lumen::{
 pub use mesh::TriMesh;
 pub use morphometry::{
     angle_deg, morphometry, self_clearance, side_morphometry, tortuosity, Distribution,
-    Morphometry, Polyline, SelfClearance, SideMorphometry, ANGLE_CHORD_MM, BEND_GAP_MM, BEND_LIMB_MM, DISTAL_ICA_MM, SIPHON_SEARCH_MM,
-    SELF_CLEARANCE_ARC_RADII, TAKEOFF_CHORDS_MM, TERMINUS_RADIUS_OFFSET_MM, TURN_WINDOW_MM,
+    Morphometry, Polyline, SelfClearance, SideMorphometry, ANGLE_CHORD_MM, BEND_GAP_MM,
+    BEND_LIMB_MM, DISTAL_ICA_MM, SELF_CLEARANCE_ARC_EXTRA_MM, SELF_CLEARANCE_ARC_RADII,
+    SIPHON_SEARCH_MM, TAKEOFF_CHORDS_MM, TERMINUS_RADIUS_OFFSET_MM, TURN_WINDOW_MM,
 };
 pub use paths::{CenterlinePath, DistanceField, PathGraph};
 pub use render::{render_case, Projection, RenderOptions};

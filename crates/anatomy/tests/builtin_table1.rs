@@ -136,9 +136,15 @@ fn hard_cases_have_tight_loops_tortuous_icas_and_short_m1s() {
             let asked = p.side(side).ica_tortuosity.unwrap();
             let t = s.ica_tortuosity.unwrap();
             assert!((t - asked).abs() < 0.02, "{name} {side:?}: tortuosity {t}");
-            assert!((1.39..=1.61).contains(&t), "{name} {side:?}: tortuosity {t}");
+            assert!(
+                (1.39..=1.61).contains(&t),
+                "{name} {side:?}: tortuosity {t}"
+            );
             let turn = s.max_turn_10mm_deg.unwrap();
-            assert!(turn >= 100.0, "{name} {side:?}: largest 10 mm turn {turn:.1}°");
+            assert!(
+                turn >= 100.0,
+                "{name} {side:?}: largest 10 mm turn {turn:.1}°"
+            );
             let m1 = s.m1_length_mm.unwrap();
             assert!(m1 < 22.5, "{name} {side:?}: M1 {m1:.1} mm");
             short += (m1 < 16.0) as usize;

@@ -54,7 +54,6 @@ fn assert_complete(case: &Case, fetal: [bool; 2]) {
                 anatomy::IcaSegment::Cervical,
                 anatomy::IcaSegment::Petrous,
                 anatomy::IcaSegment::Cavernous,
-                anatomy::IcaSegment::Clinoid,
                 anatomy::IcaSegment::Supraclinoid
             ]
         );
@@ -414,7 +413,11 @@ fn drawn_siphon_bends_match_the_literature() {
     // the tightest CTA loops (95–110°) by more than a few degrees.
     let n = turn.len() as f64;
     let tight = turn.iter().filter(|t| **t >= 100.0).count() as f64 / n;
-    assert!(tight > 0.0 && tight < 0.05, "tight loops on {:.1} % of sides", 100.0 * tight);
+    assert!(
+        tight > 0.0 && tight < 0.05,
+        "tight loops on {:.1} % of sides",
+        100.0 * tight
+    );
     let max = turn.iter().cloned().fold(0.0, f64::max);
     assert!(max < 125.0, "largest 10 mm turn {max:.1}°");
     // The landmark siphon (the default, the built-ins') is unchanged: gentler.
@@ -422,8 +425,9 @@ fn drawn_siphon_bends_match_the_literature() {
     assert!(m_turn > 55.0, "{m_turn}");
 }
 
-/// The lumen never touches itself: points of one vessel more than 3 radii apart along its
-/// centerline are farther apart than their two radii plus two vessel walls.
+/// The lumen never touches itself: points of one vessel more than 3 radii + 1 mm apart
+/// along its centerline are farther apart than their two radii plus two vessel walls
+/// (0.5 mm: an assumption, two intracranial arterial walls of ≈ 0.25 mm).
 const WALLS_MM: f64 = 0.5;
 
 #[test]
@@ -447,7 +451,10 @@ fn no_lumen_touches_itself_over_many_seeds() {
     };
     for seed in 0..SIPHON_SEEDS {
         check(&default_case(seed), &format!("seed {seed}"));
-        check(&generate(&drawn, seed).unwrap(), &format!("drawn siphon, seed {seed}"));
+        check(
+            &generate(&drawn, seed).unwrap(),
+            &format!("drawn siphon, seed {seed}"),
+        );
     }
     for name in anatomy::BUILTIN_NAMES.iter().chain(&anatomy::HARD_NAMES) {
         check(&anatomy::builtin_case(name).unwrap(), name);

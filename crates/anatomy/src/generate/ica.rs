@@ -447,7 +447,11 @@ fn walk_siphon(sd: &SideDraws, c6: DVec3, taper: f64, slope: f64) -> (Vec<DVec3>
     let genu_factor = (mean + sdev * s.genu_z).clamp(lo, hi);
     // Every siphon bend turns the distal direction anteriorly as one walks back (−y).
     let c5 = s.c5_deg.to_radians();
-    let r5 = bend_radius(walked, c5, s.c5_radius_factor.min(genu_factor).max(SIPHON_MIN_BEND));
+    let r5 = bend_radius(
+        walked,
+        c5,
+        s.c5_radius_factor.min(genu_factor).max(SIPHON_MIN_BEND),
+    );
     tu.arc(c5, r5, -DVec3::Y);
     walked += r5 * c5;
     let clinoid_mm = if sd.siphon_shape == SiphonShape::V {

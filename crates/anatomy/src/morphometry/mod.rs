@@ -440,13 +440,17 @@ pub fn morphometry(case: &Case) -> Morphometry {
     )
 }
 
-/// Parts of one vessel closer than this many lumen radii along its centerline are
-/// neighbours, not a fold: [`self_clearance`] only compares points farther apart.
+/// Parts of one vessel closer than this many lumen radii (plus
+/// [`SELF_CLEARANCE_ARC_EXTRA_MM`]) along its centerline are neighbours, not a fold:
+/// [`self_clearance`] only compares points farther apart.
 pub const SELF_CLEARANCE_ARC_RADII: f64 = 3.0;
+/// Added to the arc of [`SELF_CLEARANCE_ARC_RADII`], mm, so that on a thin straight vessel
+/// (r < 0.5 mm) two compared points are never closer than their radii plus 1 mm.
+pub const SELF_CLEARANCE_ARC_EXTRA_MM: f64 = 1.0;
 
 /// The closest approach of a vessel's lumen to itself: over every pair of centerline
-/// points i < j more than [`SELF_CLEARANCE_ARC_RADII`] × max(rᵢ, rⱼ) apart along the
-/// centerline, the smallest gap |pᵢ − pⱼ| − (rᵢ + rⱼ) between the two tube surfaces.
+/// points i < j more than [`SELF_CLEARANCE_ARC_RADII`] × max(rᵢ, rⱼ) +
+/// [`SELF_CLEARANCE_ARC_EXTRA_MM`] apart along the centerline, the smallest gap |pᵢ − pⱼ| − (rᵢ + rⱼ) between the two tube surfaces.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SelfClearance {
     /// Smallest surface gap, mm (negative: the lumen overlaps itself).
@@ -474,7 +478,9 @@ pub fn self_clearance(branch: &Branch) -> Option<SelfClearance> {
     let mut best: Option<SelfClearance> = None;
     for i in 0..p.len() {
         for j in i + 1..p.len() {
-            if s[j] - s[i] <= SELF_CLEARANCE_ARC_RADII * r[i].max(r[j]) {
+            if s[j] - s[i]
+                <= SELF_CLEARANCE_ARC_RADII * r[i].max(r[j]) + SELF_CLEARANCE_ARC_EXTRA_MM
+            {
                 continue;
             }
             let gap = p[i].distance(p[j]) - (r[i] + r[j]);

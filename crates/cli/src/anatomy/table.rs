@@ -148,7 +148,10 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     } else {
         let names = args.cases.iter().flat_map(|n| {
             if n == "hard" {
-                ::anatomy::HARD_NAMES.iter().map(|h| h.to_string()).collect()
+                ::anatomy::HARD_NAMES
+                    .iter()
+                    .map(|h| h.to_string())
+                    .collect()
             } else {
                 vec![n.clone()]
             }
