@@ -6,7 +6,7 @@
 use glam::{DQuat, DVec3};
 
 use super::curves::{catmull_rom, cumulative, perpendicular, resample, resample_with, smoothstep};
-use super::{Draw, GeneratorParams, SideDraws, SiphonShape};
+use super::{Draw, GeneratorParams, SideDraws, SiphonModel, SiphonShape};
 use crate::error::{AnatomyError, Result};
 use crate::morphometry::tortuosity;
 use crate::tree::{IcaSegment, SegmentMark};
@@ -38,6 +38,14 @@ const SKULL_BASE_RESTORE: f64 = 0.5;
 const NATURAL_MIN_BEND: f64 = 1.6;
 /// Iteration cap of the bend relaxation (it typically needs a few dozen).
 const RELAX_MAX_ITERATIONS: usize = 400;
+/// How much the siphon's bends (genu to terminus) follow a knob below 1: its curvature is
+/// scaled by 1 − SIPHON_FOLLOW × (1 − gain), and never tightened above 1. An acute siphon
+/// goes with a tortuous ICA (cadaveric morphometry of 56 ICAs, PMC5639169: the siphon angle
+/// correlates positively with the other bends), and Table 1's straightest ICAs (1.10) leave
+/// no room for a full literature siphon; 0.5 is an assumption.
+const SIPHON_FOLLOW: f64 = 0.5;
+/// The siphon's weight fades in over this arc before the genu, mm.
+const SIPHON_KEEP_RAMP_MM: f64 = 5.0;
 /// Dense sampling step of the natural course, mm.
 const DENSE_STEP_MM: f64 = 0.5;
 /// The last part of the ICA that keeps its natural shape whatever the knob (the
@@ -45,6 +53,81 @@ const DENSE_STEP_MM: f64 = 0.5;
 /// [S − END_KEEP_FROM, S − END_KEEP_TO] of the natural length S.
 const END_KEEP_FROM_MM: f64 = 20.0;
 const END_KEEP_TO_MM: f64 = 8.0;
+
+/// Siphon literature (CTA of 206 patients, Zhou, Chen & Duan 2015, Chinese J Tissue Eng
+/// Res, doi 10.3969/j.issn.2095-4344.2015.15.015): C4 bend 87.23 ± 16.66°, C5 bend
+/// 49.21 ± 16.01°, lumen diameter 4.92 ± 0.63 mm. Draws are kept within ±2.5 SD.
+const C4_BEND_DEG: (f64, f64) = (87.23, 16.66);
+/// See [`C4_BEND_DEG`].
+const C5_BEND_DEG: (f64, f64) = (49.21, 16.01);
+/// The C4 bends the generator makes, degrees: the literature's mean ± 2.5 SD.
+pub(crate) const C4_RANGE_DEG: (f64, f64) = (
+    C4_BEND_DEG.0 - 2.5 * C4_BEND_DEG.1,
+    C4_BEND_DEG.0 + 2.5 * C4_BEND_DEG.1,
+);
+/// The C5 bends the generator makes, degrees: the literature's mean ± 2.5 SD.
+pub(crate) const C5_RANGE_DEG: (f64, f64) = (
+    C5_BEND_DEG.0 - 2.5 * C5_BEND_DEG.1,
+    C5_BEND_DEG.0 + 2.5 * C5_BEND_DEG.1,
+);
+/// Smallest siphon bend radius, in lumen radii: the lumen (radius r) must fit inside the
+/// bend with a margin, so the centreline's bend radius is at least 1.2 r (the inner wall's
+/// radius of curvature ≥ 0.2 r). Not scaled by the shape knob (the siphon keeps its drawn
+/// shape; see [`shaped`]).
+pub(crate) const SIPHON_MIN_BEND: f64 = 1.1;
+/// Genu (C4 bend) radius per siphon class, in lumen radii (mean, SD, lower clamp, upper
+/// clamp). Assumption calibrated on the largest 10 mm turn: the V class (the angled genu,
+/// 30.7 % of sides in the CTA series above) gets a bend of 1.3–1.6 radii, which makes the
+/// tight loops (≥ 100° over 10 mm); U and S a round genu, C an open one.
+fn genu_radius_factor(shape: SiphonShape) -> (f64, f64, f64, f64) {
+    match shape {
+        SiphonShape::V => (1.12, 0.03, SIPHON_MIN_BEND, 1.2),
+        SiphonShape::U => (2.1, 0.2, 1.8, 2.6),
+        SiphonShape::S => (2.1, 0.2, 1.8, 2.6),
+        SiphonShape::C => (2.8, 0.25, 2.3, 3.4),
+    }
+}
+
+/// A polyline walked backward (proximally) from a start point: `dir` is the distal
+/// direction at the current point.
+struct Turtle {
+    points: Vec<DVec3>,
+    dir: DVec3,
+}
+
+impl Turtle {
+    fn at(&self) -> DVec3 {
+        *self.points.last().unwrap()
+    }
+
+    /// Walk `len_mm` straight back, a point every ≤ 1 mm.
+    fn straight(&mut self, len_mm: f64) {
+        let n = ((len_mm / TURTLE_STEP_MM).ceil() as usize).max(1);
+        let (p, h) = (self.at(), len_mm / n as f64);
+        for k in 1..=n {
+            self.points.push(p - self.dir * (h * k as f64));
+        }
+    }
+
+    /// Walk back along a circular arc of `radius_mm` while the distal direction turns by
+    /// `angle` (rad) toward `toward` (any direction not parallel to it).
+    fn arc(&mut self, angle: f64, radius_mm: f64, toward: DVec3) {
+        let t = (toward - self.dir * toward.dot(self.dir)).normalize();
+        let axis = self.dir.cross(t).normalize();
+        let n = ((radius_mm * angle / TURTLE_STEP_MM).ceil() as usize).max(2);
+        let da = angle / n as f64;
+        let chord = 2.0 * radius_mm * (0.5 * da).sin();
+        for _ in 0..n {
+            let half = DQuat::from_axis_angle(axis, 0.5 * da) * self.dir;
+            let p = self.at() - half * chord;
+            self.points.push(p);
+            self.dir = (DQuat::from_axis_angle(axis, da) * self.dir).normalize();
+        }
+    }
+}
+
+/// Point spacing of the drawn siphon, mm.
+const TURTLE_STEP_MM: f64 = 1.0;
 
 /// Siphon landmark templates (dy, dz) in mm relative to the clinoid point (C6 start),
 /// ordered from distal (just below the clinoid: the anterior genu) to proximal (the top of
@@ -91,6 +174,37 @@ fn siphon_template(shape: SiphonShape) -> &'static [(f64, f64)] {
 /// cavernous segment rises about 7 mm from the foramen lacerum to the posterior bend.
 const LACERUM_BELOW_BEND: (f64, f64) = (1.5, -7.0);
 
+/// Random draws for the siphon (lacerum to clinoid), see [`draw_siphon`].
+#[derive(Clone, Debug)]
+struct SiphonDraws {
+    /// C4 (genu) bend, degrees.
+    c4_deg: f64,
+    /// C5 bend, degrees.
+    c5_deg: f64,
+    /// Standard score of the genu radius within its class ([`genu_radius_factor`]).
+    genu_z: f64,
+    /// C5 bend radius, lumen radii (assumption: a bend over the anterior clinoid a little
+    /// wider than the tightest genu).
+    c5_radius_factor: f64,
+    /// Straight clinoid (C5) segment between the two bends, mm (assumption: C5 is the short
+    /// segment between the proximal and distal dural rings, a few mm; Bouthillier 1996).
+    clinoid_mm: f64,
+    /// Straight horizontal cavernous segment before the genu, mm (assumption ≈ 5 mm, so that
+    /// cavernous start → terminus stays near the literature's 33 ± 6 mm).
+    horizontal_mm: f64,
+    /// S class only: each half of the extra double bend in the horizontal segment, degrees.
+    double_bend_deg: f64,
+    /// Posterior bend (ascending → horizontal cavernous) radius, mm (assumption; at least
+    /// the natural minimum bend).
+    posterior_radius_mm: f64,
+    /// Ascending cavernous direction: posterior (y) and lateral (ℓ) parts of (ℓ, y, 1).
+    ascending_dy: f64,
+    ascending_dl: f64,
+    /// Straight ascending cavernous length from the foramen lacerum to the posterior bend, mm
+    /// (it rises about 7 mm, with the bend's arc).
+    ascending_mm: f64,
+}
+
 /// Random draws for one ICA (side-local frame, mm).
 #[derive(Clone, Debug)]
 pub(crate) struct IcaDraws {
@@ -102,6 +216,7 @@ pub(crate) struct IcaDraws {
     lacerum_ell: f64,
     lacerum_dy: f64,
     lacerum_dz: f64,
+    siphon: SiphonDraws,
     petrous_h_len: f64,
     petrous_h_dir: DVec3,
     petrous_v_len: f64,
@@ -115,7 +230,9 @@ pub(crate) struct IcaDraws {
 }
 
 impl IcaDraws {
-    pub(crate) fn draw(d: &mut Draw, params: &GeneratorParams) -> Self {
+    /// Draw from `d`; the drawn siphon's values come from their own stream `ds`, so that
+    /// the landmark siphon's cases do not change with them.
+    pub(crate) fn draw(d: &mut Draw, ds: &mut Draw, params: &GeneratorParams) -> Self {
         let terminus = DVec3::new(
             d.normal(13.0, 1.0, 11.0, 15.0),
             d.normal(0.0, 1.5, -3.0, 3.0),
@@ -136,6 +253,19 @@ impl IcaDraws {
         let lacerum_ell = d.normal(12.5, 1.0, 10.5, 14.5);
         let lacerum_dy = d.normal(0.0, 1.0, -1.5, 1.5);
         let lacerum_dz = d.normal(0.0, 1.0, -2.0, 2.0);
+        let siphon = SiphonDraws {
+            c4_deg: ds.normal(C4_BEND_DEG.0, C4_BEND_DEG.1, C4_RANGE_DEG.0, C4_RANGE_DEG.1),
+            c5_deg: ds.normal(C5_BEND_DEG.0, C5_BEND_DEG.1, C5_RANGE_DEG.0, C5_RANGE_DEG.1),
+            genu_z: ds.normal(0.0, 1.0, -2.5, 2.5),
+            c5_radius_factor: ds.normal(1.8, 0.15, 1.5, 2.2),
+            clinoid_mm: ds.normal(4.0, 1.0, 2.5, 6.0),
+            horizontal_mm: ds.normal(5.0, 1.5, 2.0, 8.0),
+            double_bend_deg: ds.normal(30.0, 5.0, 20.0, 40.0),
+            posterior_radius_mm: ds.normal(4.5, 0.8, 3.5, 6.0),
+            ascending_dy: ds.normal(-0.2, 0.1, -0.4, 0.0),
+            ascending_dl: ds.normal(0.0, 0.1, -0.2, 0.2),
+            ascending_mm: ds.normal(5.0, 1.0, 3.5, 7.0),
+        };
         let petrous_h_len = d.normal(20.0, 2.5, 15.0, 25.0);
         let petrous_h_dir = DVec3::new(
             0.65 + d.normal(0.0, 0.08, -0.15, 0.15),
@@ -161,6 +291,7 @@ impl IcaDraws {
             lacerum_ell,
             lacerum_dy,
             lacerum_dz,
+            siphon,
             petrous_h_len,
             petrous_h_dir,
             petrous_v_len,
@@ -171,6 +302,19 @@ impl IcaDraws {
             coil_phase: d.uniform(0.0, std::f64::consts::TAU),
             coil_turns: d.uniform(1.0, 1.5),
             coil_right_handed: d.chance(0.5),
+        }
+    }
+}
+
+impl IcaDraws {
+    /// Replace the drawn siphon bends by asked ones (degrees), after drawing (so a seed's
+    /// other draws do not move).
+    pub(crate) fn ask_bends(&mut self, c4_deg: Option<f64>, c5_deg: Option<f64>) {
+        if let Some(v) = c4_deg {
+            self.siphon.c4_deg = v;
+        }
+        if let Some(v) = c5_deg {
+            self.siphon.c5_deg = v;
         }
     }
 }
@@ -194,10 +338,16 @@ struct Natural {
     skull_base_frame: DQuat,
     /// Weight in [0, 1] (per turn) that keeps the natural shape near the terminus.
     keep: Vec<f64>,
+    /// Weight in [0, 1] (per turn) of the drawn siphon (genu to terminus), whose bends follow
+    /// the knob only below 1 and only by [`SIPHON_FOLLOW`].
+    siphon: Vec<f64>,
     /// Cervical coil envelope and phase (rad) at each point (envelope 0 outside the coil).
     coil: Vec<(f64, f64)>,
-    /// Dense indices where the petrous, cavernous and supraclinoid segments start.
-    marks: [usize; 3],
+    /// Dense indices where the petrous, cavernous, clinoid and supraclinoid segments start
+    /// (the landmark siphon has no clinoid mark: it repeats the supraclinoid one).
+    marks: [usize; 4],
+    /// Whether the siphon is the drawn one (else the landmark siphon; no clinoid mark).
+    drawn: bool,
     /// +1 or −1: the coil's winding sense.
     coil_handedness: f64,
 }
@@ -258,10 +408,100 @@ fn radius_at(s: f64, len: f64, s_cav: f64, r0: f64, r_end: f64, taper: f64) -> f
     }
 }
 
-fn natural(sd: &SideDraws, taper: f64) -> Natural {
+/// The siphon from the clinoid point `c6` (the supraclinoid start) back to the foramen
+/// lacerum, walked proximally from `c6` (whose distal direction is the supraclinoid
+/// direction): the C5 bend, the clinoid segment, the C4 genu, the horizontal cavernous
+/// segment (with the S class's double bend), the posterior bend and the ascending cavernous
+/// segment. Each bend is a circular arc whose angle is the drawn one, so the morphometry's
+/// C4/C5 readings between the straight parts recover the draws. Bend radii are factors of
+/// an upper bound of the lumen radius where they end (the taper is at most `taper` mm per
+/// mm). Returns the points from `c6` to the lacerum, the index of the clinoid mark in them
+/// (0.5 mm distal to the genu) and that of the genu's proximal end.
+fn draw_siphon(sd: &SideDraws, c6: DVec3, taper: f64) -> (Vec<DVec3>, usize, usize) {
+    // The taper spreads min(L, TAPER_SPAN_MM) × taper over the cavernous-to-terminus length
+    // L (radius_at): walk once with the steepest slope, then with the one the walked L gives.
+    let first = walk_siphon(sd, c6, taper, taper);
+    let l = cumulative(&first.0).last().unwrap() + sd.ica.supraclinoid_len;
+    walk_siphon(sd, c6, taper, taper * l.min(TAPER_SPAN_MM) / l)
+}
+
+/// [`draw_siphon`] for a lumen radius growing by at most `slope` mm per mm from the terminus.
+fn walk_siphon(sd: &SideDraws, c6: DVec3, taper: f64, slope: f64) -> (Vec<DVec3>, usize, usize) {
+    let s = &sd.ica.siphon;
+    let (r0, r_end) = (sd.ica_radius_mm, sd.ica_terminus_radius_mm());
+    // The lumen radius tapers toward the terminus by at most `taper` mm per mm, so at
+    // `d` mm from it the radius is at most this (radius_at).
+    let r_sip = (r_end + taper * TAPER_SPAN_MM).clamp(r0.min(r_end), r0.max(r_end));
+    let mut tu = Turtle {
+        points: vec![c6],
+        dir: sd.ica.supraclinoid_dir,
+    };
+    let mut walked = sd.ica.supraclinoid_len;
+    // The radius of a bend of `angle` (rad) whose far end is `walked` + R·angle from the
+    // terminus, as `factor` lumen radii there: R = f·(r_end + taper·(w + R·θ)).
+    let bend_radius = |walked: f64, angle: f64, factor: f64| {
+        let r = factor * (r_end + slope * walked) / (1.0 - factor * slope * angle).max(0.5);
+        r.min(factor * r_sip)
+    };
+    let (mean, sdev, lo, hi) = genu_radius_factor(sd.siphon_shape);
+    let genu_factor = (mean + sdev * s.genu_z).clamp(lo, hi);
+    // Every siphon bend turns the distal direction anteriorly as one walks back (−y).
+    let c5 = s.c5_deg.to_radians();
+    let r5 = bend_radius(
+        walked,
+        c5,
+        s.c5_radius_factor.min(genu_factor).max(SIPHON_MIN_BEND),
+    );
+    tu.arc(c5, r5, -DVec3::Y);
+    walked += r5 * c5;
+    let clinoid_mm = if sd.siphon_shape == SiphonShape::V {
+        // The angled genu: the C4 and C5 bends close together.
+        V_CLINOID_MM
+    } else {
+        s.clinoid_mm
+    };
+    tu.straight(clinoid_mm - CLINOID_MARK_MM);
+    let clinoid = tu.points.len() - 1;
+    tu.straight(CLINOID_MARK_MM);
+    walked += clinoid_mm;
+    let c4 = s.c4_deg.to_radians();
+    tu.arc(c4, bend_radius(walked, c4, genu_factor), -DVec3::Y);
+    let genu_start = tu.points.len() - 1;
+    if sd.siphon_shape == SiphonShape::S {
+        // The double siphon: an extra down-and-up bend in the horizontal segment.
+        let r = 2.0 * r_sip;
+        let b = s.double_bend_deg.to_radians();
+        tu.straight(0.25 * s.horizontal_mm);
+        tu.arc(b, r, DVec3::Z);
+        tu.straight(0.15 * s.horizontal_mm);
+        tu.arc(b, r, -DVec3::Z);
+        tu.straight(0.25 * s.horizontal_mm);
+    } else {
+        tu.straight(s.horizontal_mm);
+    }
+    let ascending = DVec3::new(s.ascending_dl, s.ascending_dy, 1.0).normalize();
+    let angle = tu.dir.angle_between(ascending);
+    tu.arc(
+        angle,
+        s.posterior_radius_mm.max(NATURAL_MIN_BEND * r_sip),
+        ascending,
+    );
+    tu.straight(s.ascending_mm);
+    (tu.points, clinoid, genu_start)
+}
+
+/// V class: length of the straight clinoid segment between the genu and the C5 bend, mm
+/// (the angled genu, where the two bends nearly merge; assumption).
+const V_CLINOID_MM: f64 = 1.0;
+
+/// The clinoid mark sits this far distal to the end of the genu, mm (so the clinoid
+/// direction, read on ± 0.5 mm about it, lies on the straight clinoid segment).
+const CLINOID_MARK_MM: f64 = 0.5;
+
+/// The landmark siphon (the generator's siphon before issue 11, kept for the built-ins):
+/// points from `c6` back to the lacerum (`c6` first).
+fn landmark_siphon(sd: &SideDraws, c6: DVec3) -> Vec<DVec3> {
     let a = &sd.ica;
-    let t = a.terminus;
-    let c6 = t - a.supraclinoid_dir * a.supraclinoid_len;
     let template = siphon_template(sd.siphon_shape);
     let n = template.len();
     let (last_dy, last_dz) = template[n - 1];
@@ -270,7 +510,7 @@ fn natural(sd: &SideDraws, taper: f64) -> Natural {
         c6.y + a.siphon_scale * last_dy + LACERUM_BELOW_BEND.0 + a.lacerum_dy,
         c6.z + a.siphon_scale * last_dz + LACERUM_BELOW_BEND.1 + a.lacerum_dz,
     );
-    let siphon: Vec<DVec3> = template
+    let mut siphon: Vec<DVec3> = template
         .iter()
         .enumerate()
         .map(|(i, (dy, dz))| {
@@ -284,6 +524,23 @@ fn natural(sd: &SideDraws, taper: f64) -> Natural {
             )
         })
         .collect();
+    siphon.insert(0, c6);
+    siphon.push(la);
+    siphon
+}
+
+fn natural(sd: &SideDraws, taper: f64, drawn: bool) -> Natural {
+    let a = &sd.ica;
+    let t = a.terminus;
+    let c6 = t - a.supraclinoid_dir * a.supraclinoid_len;
+    let (r0, r_end) = (sd.ica_radius_mm, sd.ica_terminus_radius_mm());
+    let (siphon, clinoid, genu_start) = if drawn {
+        let (p, c, g) = draw_siphon(sd, c6, taper);
+        (p, Some(c), Some(g))
+    } else {
+        (landmark_siphon(sd, c6), None, None)
+    };
+    let la = *siphon.last().unwrap();
     let gp = la + a.petrous_h_dir * a.petrous_h_len;
     let sb = gp + DVec3::new(0.5, 1.0, -a.petrous_v_len);
     let o = sb + DVec3::new(a.origin_dl, a.origin_dy, -0.99 * a.cervical_len);
@@ -291,23 +548,39 @@ fn natural(sd: &SideDraws, taper: f64) -> Natural {
     let c1 = sb + (o - sb) * (2.0 / 3.0) + DVec3::new(cj[0].0, cj[0].1, 0.0);
     let c2 = sb + (o - sb) * (1.0 / 3.0) + DVec3::new(cj[1].0, cj[1].1, 0.0);
 
-    let mut ctrl = vec![o - (c1 - o).normalize() * 10.0, o, c1, c2, sb, gp, la];
+    let mut ctrl = vec![o - (c1 - o).normalize() * 10.0, o, c1, c2, sb, gp];
+    // ctrl[6] is the lacerum; the clinoid mark's control index follows from it.
+    let to_ctrl = |k: usize| ctrl.len() + siphon.len() - 1 - k;
+    let (clinoid_ctrl, genu_ctrl) = (clinoid.map(to_ctrl), genu_start.map(to_ctrl));
     ctrl.extend(siphon.iter().rev());
-    ctrl.push(c6);
     ctrl.push(t);
     ctrl.push(t + a.supraclinoid_dir * 10.0);
     // Stage 1: a ≈1 mm spline through the landmarks; cmarks[k] is the index of ctrl[k + 1]
     // (o = 0, c1, c2, sb = 3, gp, la = 5, …, c6 = second to last).
     let (coarse, cmarks) = catmull_rom(&ctrl, 1.0);
-    let coarse_marks = [cmarks[3], cmarks[5], cmarks[cmarks.len() - 2]];
-    // Stage 2: widen any bend tighter than NATURAL_MIN_BEND lumen radii.
+    let supraclinoid = cmarks[cmarks.len() - 2];
+    let coarse_marks = [
+        cmarks[3],
+        cmarks[5],
+        clinoid_ctrl.map_or(supraclinoid, |c| cmarks[c - 1]),
+        supraclinoid,
+    ];
+    let coarse_genu = genu_ctrl.map(|g| cmarks[g - 1]);
+    // Stage 2: widen any bend tighter than NATURAL_MIN_BEND lumen radii below the
+    // cavernous segment, SIPHON_MIN_BEND in the siphon.
     let cum = cumulative(&coarse);
     let len = *cum.last().unwrap();
     let s_cav = cum[coarse_marks[1]];
-    let (r0, r_end) = (sd.ica_radius_mm, sd.ica_terminus_radius_mm());
     let r_min: Vec<f64> = cum
         .iter()
-        .map(|s| NATURAL_MIN_BEND * radius_at(*s, len, s_cav, r0, r_end, taper))
+        .map(|s| {
+            let f = if drawn && *s > s_cav + 1.0 {
+                SIPHON_MIN_BEND
+            } else {
+                NATURAL_MIN_BEND
+            };
+            f * radius_at(*s, len, s_cav, r0, r_end, taper)
+        })
         .collect();
     let relaxed = relax(coarse, &r_min);
     // Stage 3: a dense spline through the relaxed points.
@@ -318,6 +591,7 @@ fn natural(sd: &SideDraws, taper: f64) -> Natural {
     ctrl.push(relaxed[k - 1] * 2.0 - relaxed[k - 2]);
     let (points, dmarks) = catmull_rom(&ctrl, DENSE_STEP_MM);
     let marks = coarse_marks.map(|m| dmarks[m]);
+    let genu = coarse_genu.map(|g| dmarks[g]);
 
     let cum = cumulative(&points);
     let total = *cum.last().unwrap();
@@ -349,9 +623,12 @@ fn natural(sd: &SideDraws, taper: f64) -> Natural {
         turns.push((angle, frame.inverse() * axis));
         frame = (DQuat::from_axis_angle(axis, angle) * frame).normalize();
     }
-    // Keep the natural curvature near the terminus and below the skull base (the cervical
-    // segment keeps its shape; only its coil changes).
+    // Keep the natural curvature near the terminus, in the siphon (from the foramen
+    // lacerum on: its bends are drawn from the literature) and below the skull base (the
+    // cervical segment keeps its shape; only its coil changes).
     let s_sb = cum[marks[0]];
+    // (no drawn siphon: nothing is kept beyond the end and the neck)
+    let s_genu = genu.map_or(f64::INFINITY, |g| cum[g]);
     let keep = cum[1..cum.len() - 1]
         .iter()
         .map(|s| {
@@ -360,6 +637,10 @@ fn natural(sd: &SideDraws, taper: f64) -> Natural {
             let neck = smoothstep((s_sb - s) / 5.0);
             end.max(neck)
         })
+        .collect();
+    let siphon = cum[1..cum.len() - 1]
+        .iter()
+        .map(|s| smoothstep((s - (s_genu - SIPHON_KEEP_RAMP_MM)) / SIPHON_KEEP_RAMP_MM))
         .collect();
     // Helical coil over [25 mm, skull base − 8 mm] of the cervical segment.
     let (sa, sbm) = (25.0, cum[marks[0]] - 8.0);
@@ -383,8 +664,10 @@ fn natural(sd: &SideDraws, taper: f64) -> Natural {
         end_frame: frame,
         skull_base_frame,
         keep,
+        siphon,
         coil,
         marks,
+        drawn,
         coil_handedness: if a.coil_right_handed { 1.0 } else { -1.0 },
     }
 }
@@ -411,6 +694,11 @@ fn curvature_gain(k: f64) -> f64 {
 /// (k − 1) × [`COIL_MM_PER_KNOB`] is added.
 fn shaped(nat: &Natural, k: f64) -> Vec<DVec3> {
     let g = curvature_gain(k);
+    let gs = if g < 1.0 {
+        1.0 - SIPHON_FOLLOW * (1.0 - g)
+    } else {
+        1.0
+    };
     let n = nat.points.len();
     let mut pts = vec![DVec3::ZERO; n];
     pts[n - 1] = nat.points[n - 1];
@@ -423,8 +711,9 @@ fn shaped(nat: &Natural, k: f64) -> Vec<DVec3> {
         // Turn j goes from segment j to segment j + 1; undo it (scaled) to get segment j.
         let (angle, local_axis) = nat.turns[j];
         if angle != 0.0 {
-            let e = nat.keep[j];
-            let w = g + (1.0 - g) * e;
+            let (e, m) = (nat.keep[j], nat.siphon[j]);
+            let free = g * (1.0 - m) + gs * m;
+            let w = free + (1.0 - free) * e;
             let axis = frame * local_axis;
             frame = (DQuat::from_axis_angle(axis, -w * angle) * frame).normalize();
         }
@@ -446,7 +735,12 @@ fn shaped(nat: &Natural, k: f64) -> Vec<DVec3> {
     // neck stays lateral to and behind the terminus as in the natural course.
     let shift =
         (nat.points[sb] - pts[sb]) * DVec3::new(SKULL_BASE_RESTORE, SKULL_BASE_RESTORE, 0.0);
-    let (s_sb, s_keep) = (nat.arc[sb], nat.arc[n - 1] - END_KEEP_FROM_MM);
+    let s_keep = if nat.drawn {
+        nat.arc[nat.marks[1]] - SIPHON_KEEP_RAMP_MM
+    } else {
+        nat.arc[n - 1] - END_KEEP_FROM_MM
+    };
+    let s_sb = nat.arc[sb];
     for (p, s) in pts.iter_mut().zip(&nat.arc) {
         let f = if *s <= s_sb {
             1.0
@@ -546,7 +840,11 @@ pub(crate) fn build_ica(
     params: &GeneratorParams,
     spacing: f64,
 ) -> Result<BuiltIca> {
-    let nat = natural(sd, params.ica_taper_mm_per_mm);
+    let nat = natural(
+        sd,
+        params.ica_taper_mm_per_mm,
+        params.siphon_model == SiphonModel::Drawn,
+    );
     let knob = match solve_knob(&nat, sd.target_tortuosity, spacing) {
         Ok(k) => k,
         Err((lo, hi)) if !sd.target_is_asked => {
@@ -587,7 +885,7 @@ pub(crate) fn build_ica(
             .unwrap_or(n - 2)
             .clamp(1, n - 2)
     };
-    let segments = vec![
+    let mut segments = vec![
         SegmentMark {
             segment: IcaSegment::Cervical,
             start_point: 0,
@@ -602,9 +900,18 @@ pub(crate) fn build_ica(
         },
         SegmentMark {
             segment: IcaSegment::Supraclinoid,
-            start_point: mark(nat.marks[2]),
+            start_point: mark(nat.marks[3]),
         },
     ];
+    if nat.drawn {
+        segments.insert(
+            3,
+            SegmentMark {
+                segment: IcaSegment::Clinoid,
+                start_point: mark(nat.marks[2]),
+            },
+        );
+    }
     let reached = tortuosity(&points).unwrap_or(f64::NAN);
     Ok(BuiltIca {
         points,
