@@ -46,7 +46,7 @@ pub fn run(a: EnvArgs) -> Result<ExitCode> {
     }
     let mut params = crate::common::read_task(a.task.as_deref())?;
     if !a.cases.is_empty() {
-        params.cases = a.cases.clone();
+        params.cases = crate::common::expand_case_names(&a.cases);
     }
     let cases = Arc::new(CaseSet::load(&params.cases).context("loading cases")?);
     println!(

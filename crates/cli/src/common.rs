@@ -74,6 +74,20 @@ pub fn read_task(path: Option<&Path>) -> Result<EnvParams> {
     })
 }
 
+/// `--cases` with `hard` expanded to the hard set `hard01` … `hard20` (docs/anatomy.md).
+pub fn expand_case_names(cases: &[String]) -> Vec<String> {
+    cases
+        .iter()
+        .flat_map(|n| {
+            if n == "hard" {
+                anatomy::HARD_NAMES.iter().map(|h| h.to_string()).collect()
+            } else {
+                vec![n.clone()]
+            }
+        })
+        .collect()
+}
+
 /// Task parameters from `--task`, `--cases` and `--targets`; `run` (a checkpoint's
 /// evaluation task) replaces the defaults when there is no `--task`. Without either, the
 /// cases are vasc01…vasc12.
@@ -89,7 +103,7 @@ pub fn task_params(
         (None, None) => EnvParams::default(),
     };
     if !cases.is_empty() {
-        p.cases = cases.to_vec();
+        p.cases = expand_case_names(cases);
     } else if task.is_none() && run.is_none() {
         p.cases = anatomy::BUILTIN_NAMES
             .iter()

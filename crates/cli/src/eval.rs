@@ -46,7 +46,7 @@ pub struct Args {
     /// catheter first, then both pushed); `env::evaluation::BASELINES`.
     #[arg(long)]
     pub baselines: bool,
-    /// Cases, comma-separated: built-in names or case files. Default: the task file's, the
+    /// Cases, comma-separated: built-in names (`hard` for hard01…hard20) or case files. Default: the task file's, the
     /// run's with --checkpoint, else vasc01…vasc12.
     #[arg(long, value_delimiter = ',')]
     pub cases: Vec<String>,

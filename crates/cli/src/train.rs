@@ -106,7 +106,7 @@ fn run_spec(args: &TrainArgs) -> Result<EnvSpec> {
     }
     let mut base = read_task(args.task.as_deref())?;
     if !args.cases.is_empty() {
-        base.cases = args.cases.clone();
+        base.cases = crate::common::expand_case_names(&args.cases);
     } else if args.task.is_none() {
         base.cases = vec!["vasc01".into()];
     }

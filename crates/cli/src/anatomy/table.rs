@@ -146,17 +146,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             });
         }
     } else {
-        let names = args.cases.iter().flat_map(|n| {
-            if n == "hard" {
-                ::anatomy::HARD_NAMES
-                    .iter()
-                    .map(|h| h.to_string())
-                    .collect()
-            } else {
-                vec![n.clone()]
-            }
-        });
-        for name in names {
+        for name in crate::common::expand_case_names(&args.cases) {
             let case = load_case(&name)?;
             rows.push(Row {
                 measured: morphometry(&case),
