@@ -210,6 +210,16 @@ mod tests {
     use super::*;
 
     #[test]
+    fn hard_expands_to_the_hard_set_in_place() {
+        let names = expand_case_names(&["vasc01".into(), "hard".into(), "x.json".into()]);
+        assert_eq!(names.len(), 22);
+        assert_eq!(names[0], "vasc01");
+        assert_eq!(names[1], "hard01");
+        assert_eq!(names[20], "hard20");
+        assert_eq!(names[21], "x.json");
+    }
+
+    #[test]
     fn beyond_paper_target_sets_parse() {
         for (text, sub) in [
             ("m2-superior", TargetSubset::M2Superior),
