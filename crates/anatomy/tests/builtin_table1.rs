@@ -149,7 +149,14 @@ fn hard_cases_have_tight_loops_tortuous_icas_and_short_m1s() {
             assert!(m1 < 22.5, "{name} {side:?}: M1 {m1:.1} mm");
             short += (m1 < 16.0) as usize;
         }
-        assert_eq!(case.targets.len(), 2 * anatomy::TARGETS_PER_SIDE, "{name}");
+        for side in anatomy::Side::BOTH {
+            // The paper's MCA set (the case also holds the M2 and ACA sets).
+            assert_eq!(
+                case.targets_on(side).len(),
+                anatomy::TARGETS_PER_SIDE,
+                "{name} {side:?}"
+            );
+        }
     }
     // Most M1s are short (mean 15 mm, SD 4 mm within [10, 21.3] mm).
     assert!(short >= 20, "{short} of 40 M1s under 16 mm");

@@ -1,4 +1,5 @@
-//! The task on the built-in cases: every case and side can host it, the route runs ICA → M1,
+//! The task on the built-in cases: every case and side can host it, the route runs ICA → M1
+//! (or on into an M2 trunk where the M1 is short),
 //! observations are not clipped even under the largest augmentation, and augmentation moves
 //! the insertion point and targets with the case.
 
@@ -11,7 +12,7 @@ use env::{
 };
 
 #[test]
-fn every_builtin_case_and_side_routes_from_its_ica_to_its_m1() {
+fn every_builtin_case_and_side_routes_from_its_ica_to_its_mca() {
     for name in BUILTIN_NAMES {
         let case = builtin_case(name).unwrap();
         let cl = Centerlines::new(&case).unwrap();
@@ -30,13 +31,19 @@ fn every_builtin_case_and_side_routes_from_its_ica_to_its_m1() {
                     (Artery::Ica, Some(side)),
                     "{name}"
                 );
-                assert_eq!((end.artery, end.side), (Artery::M1, Some(side)), "{name}");
+                // The MCA set: along the M1, continuing into an M2 trunk where the M1 is too
+                // short for ten targets clear of other lumens (anatomy::targets).
+                assert!(
+                    matches!(end.artery, Artery::M1 | Artery::M2) && end.side == Some(side),
+                    "{name} {side:?}: route ends in {:?}",
+                    (end.artery, end.side)
+                );
                 let l = c.path_length_mm(&cl.nearest(ins.point_mm));
                 // Longer than the straight line, and growing along the M1.
                 assert!(l > ins.point_mm.distance(t.point_mm), "{name} {side:?}");
                 assert!(
                     l > last,
-                    "{name} {side:?}: targets are ordered along the M1"
+                    "{name} {side:?}: targets are ordered by path distance"
                 );
                 last = l;
                 // The A1 leaves the route at the terminus, the last side branch before the M1.
