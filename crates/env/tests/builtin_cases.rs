@@ -39,11 +39,12 @@ fn every_builtin_case_and_side_routes_from_its_ica_to_its_mca() {
                     (end.artery, end.side)
                 );
                 let l = c.path_length_mm(&cl.nearest(ins.point_mm));
-                // Longer than the straight line, and growing along the M1.
+                // Longer than the straight line, and not shrinking along the set (two targets
+                // in the two M2 trunks may share a path distance).
                 assert!(l > ins.point_mm.distance(t.point_mm), "{name} {side:?}");
                 assert!(
-                    l > last,
-                    "{name} {side:?}: targets are ordered by path distance"
+                    l >= last,
+                    "{name} {side:?}: targets are ordered by path distance ({l} after {last})"
                 );
                 last = l;
                 // The A1 leaves the route at the terminus, the last side branch before the M1.
