@@ -92,15 +92,26 @@ pub fn run(cmd: ExperimentCmd) -> Result<ExitCode> {
     }
 }
 
-fn run_grid(args: &RunArgs) -> Result<ExitCode> {
-    let spec = ExperimentSpec::load(&args.spec)?;
+/// The spec at `spec_path`, checked runnable, and its experiment folder `out`: resumed
+/// (the folder's spec must match) when `resume` and the folder has a spec, else created.
+fn open_grid(
+    spec_path: &Path,
+    out: &Path,
+    resume: bool,
+) -> Result<(ExperimentSpec, ExperimentDir)> {
+    let spec = ExperimentSpec::load(spec_path)?;
     spec.check_runnable()
         .context("checking that every reward of the spec can run")?;
-    let x = if args.resume && args.out.join(SPEC_FILE).exists() {
-        ExperimentDir::resume(&args.out, &spec)?
+    let x = if resume && out.join(SPEC_FILE).exists() {
+        ExperimentDir::resume(out, &spec)?
     } else {
-        ExperimentDir::create(&args.out, &spec)?
+        ExperimentDir::create(out, &spec)?
     };
+    Ok((spec, x))
+}
+
+fn run_grid(args: &RunArgs) -> Result<ExitCode> {
+    let (spec, x) = open_grid(&args.spec, &args.out, args.resume)?;
     let stop = stop_on_ctrl_c()?;
     let runs = selected_runs(&spec, &args.only)?;
     for (i, &id) in runs.iter().enumerate() {
@@ -184,14 +195,7 @@ fn selected_runs(spec: &ExperimentSpec, only: &[String]) -> Result<Vec<agent::ex
 
 /// `endonav experiment plan`: the folder made ready and its runs listed.
 fn plan(args: &PlanArgs) -> Result<ExitCode> {
-    let spec = ExperimentSpec::load(&args.spec)?;
-    spec.check_runnable()
-        .context("checking that every reward of the spec can run")?;
-    let x = if args.out.join(SPEC_FILE).exists() {
-        ExperimentDir::resume(&args.out, &spec)?
-    } else {
-        ExperimentDir::create(&args.out, &spec)?
-    };
+    let (spec, x) = open_grid(&args.spec, &args.out, true)?;
     let runs: Vec<serde_json::Value> = spec
         .runs()
         .into_iter()
