@@ -38,6 +38,14 @@ pub fn scale_center(case: &Case) -> DVec3 {
     }
 }
 
+/// The map [`scale`] applies to every point: height (z) × `height` and width (x) × `width`
+/// about `center_mm`, y unchanged; mm in, mm out.
+pub(crate) fn scale_point(p: DVec3, center_mm: DVec3, height: f64, width: f64) -> DVec3 {
+    let s = DVec3::new(width, 1.0, height);
+    // p·s + c·(1 − s): the same affine map as c + (p − c)·s, exact where a factor is 1.
+    p * s + center_mm * (DVec3::ONE - s)
+}
+
 /// Arc length, on the scaled branch, of the point at arc `arc_mm` of the original branch
 /// (a linear map keeps each point's segment and fraction within it).
 fn scaled_arc(orig: &[DVec3], scaled: &[DVec3], arc_mm: f64) -> f64 {
@@ -75,8 +83,7 @@ pub fn scale(case: &Case, height: f64, width: f64) -> Result<Case> {
     }
     let c = scale_center(case);
     let s = DVec3::new(width, 1.0, height);
-    // p·s + c·(1 − s): the same affine map as c + (p − c)·s, exact where a factor is 1.
-    let map = |p: DVec3| p * s + c * (DVec3::ONE - s);
+    let map = |p: DVec3| scale_point(p, c, height, width);
     let mut out = case.clone();
     for b in &mut out.tree.branches {
         for p in &mut b.points_mm {
@@ -157,4 +164,23 @@ pub fn augment_factors(seed: u64, min_scale: f64, max_scale: f64) -> (f64, f64) 
     let h = f();
     let w = f();
     (h, w)
+}
+
+/// The morphometry of `draws` augmented copies of `case`, drawn as [`augment`] draws them
+/// with seeds `seed`, `seed + 1`, …: what the devices feel under the paper's augmentation
+/// (height and width scaled, depth and radii not, so take-off and bend angles change; see
+/// docs/anatomy.md). The unaugmented case is not included.
+pub fn augmented_morphometry(
+    case: &Case,
+    draws: usize,
+    seed: u64,
+    min_scale: f64,
+    max_scale: f64,
+) -> Result<Vec<crate::morphometry::Morphometry>> {
+    (0..draws as u64)
+        .map(|k| {
+            augment(case, seed.wrapping_add(k), min_scale, max_scale)
+                .map(|c| crate::morphometry::morphometry(&c))
+        })
+        .collect()
 }

@@ -28,7 +28,7 @@ pub mod render;
 mod targets;
 mod tree;
 
-pub use augment::{augment, augment_factors, scale, scale_center};
+pub use augment::{augment, augment_factors, augmented_morphometry, scale, scale_center};
 pub use builtin::{
     builtin_case, builtin_params, hard_params, hard_seed, BuiltinSpec, BUILTIN_NAMES,
     BUILTIN_SPECS, HARD_NAMES,

@@ -81,6 +81,41 @@ fn table_json_has_the_issue_keys_and_matches_table1() {
 }
 
 #[test]
+fn table_summarises_augmented_draws() {
+    let args = ["anatomy", "table", "--case", "vasc03", "--augmented", "5"];
+    let (ok, out, err) = endonav(&[&args[..], &["--json"]].concat());
+    assert!(ok, "{err}");
+    let rows: Vec<serde_json::Value> = serde_json::from_str(&out).unwrap();
+    let aug = &rows[0]["augmented"];
+    // Five draws, both sides pooled.
+    assert_eq!(aug["mca_takeoff_3mm_deg"]["n"], 10, "{aug}");
+    // Radii are not scaled: the terminus ratio keeps (nearly) its unaugmented value, while
+    // the take-off angles spread.
+    let r = rows[0]["r_terminus_radius_ratio"].as_f64().unwrap();
+    let l = rows[0]["l_terminus_radius_ratio"].as_f64().unwrap();
+    let ratio = &aug["terminus_radius_ratio"];
+    let (lo, hi) = (
+        ratio["min"].as_f64().unwrap(),
+        ratio["max"].as_f64().unwrap(),
+    );
+    assert!(
+        lo > r.min(l) - 0.05 && hi < r.max(l) + 0.05,
+        "{ratio} vs {r} {l}"
+    );
+    assert!(
+        aug["mca_takeoff_3mm_deg"]["sd"].as_f64().unwrap() > 0.5,
+        "{aug}"
+    );
+    let (ok, text, err) = endonav(&args);
+    assert!(ok && text.contains("Under augmentation: 5 draws"), "{err}");
+    let (ok, _, err) = endonav(&[&args[..], &["--min-scale", "0.01"]].concat());
+    assert!(
+        !ok && err.contains("min_scale") && err.contains("vasc03"),
+        "{err}"
+    );
+}
+
+#[test]
 fn generate_then_augment_round_trip() {
     let dir = std::env::temp_dir().join(format!("endonav-cli-gen-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();

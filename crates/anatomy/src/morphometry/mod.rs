@@ -610,6 +610,43 @@ mod tests {
     }
 
     #[test]
+    fn augmentation_changes_planar_takeoff_angles_as_the_affine_map_predicts() {
+        // A direction at angle θ from +z in the x–z plane becomes (w·sin θ, 0, h·cos θ)
+        // under the paper's scaling, i.e. it leaves at atan2(w·sin θ, h·cos θ); the radii
+        // are not scaled, so the terminus radius ratio is unchanged.
+        let predicted = |deg: f64, h: f64, w: f64| {
+            let a = deg.to_radians();
+            (w * a.sin()).atan2(h * a.cos()).to_degrees()
+        };
+        for (h, w) in [(0.7, 1.3), (1.3, 0.7), (1.0, 1.0), (0.85, 1.15)] {
+            let mut t = terminus_tree(44.0, 100.0, 20.0);
+            let c = DVec3::new(3.0, -2.0, -10.0);
+            for b in &mut t.branches {
+                for p in &mut b.points_mm {
+                    *p = crate::augment::scale_point(*p, c, h, w);
+                }
+            }
+            let m = side_morphometry(&t, Side::Left);
+            let (mca, aca) = (predicted(44.0, h, w), predicted(100.0, h, w));
+            assert!(
+                (m.mca_takeoff_3mm_deg.unwrap() - mca).abs() < 1e-9,
+                "{h} {w}"
+            );
+            assert!(
+                (m.aca_takeoff_5mm_deg.unwrap() - aca).abs() < 1e-9,
+                "{h} {w}"
+            );
+            assert!((m.terminus_radius_ratio.unwrap() - 1.45 / 1.25).abs() < 1e-12);
+            let a = 44f64.to_radians();
+            let m1_mm = 20.0 * ((w * a.sin()).powi(2) + (h * a.cos()).powi(2)).sqrt();
+            assert!((m.m1_length_mm.unwrap() - m1_mm).abs() < 1e-9, "{h} {w}");
+        }
+        // The extremes of 0.7–1.3 move a 44° MCA take-off to 27.5° and 60.9°.
+        assert!((predicted(44.0, 1.3, 0.7) - 27.5).abs() < 0.05);
+        assert!((predicted(44.0, 0.7, 1.3) - 60.9).abs() < 0.05);
+    }
+
+    #[test]
     fn a_branch_that_bends_away_later_reads_differently_on_short_chords() {
         // The A1 leaves at 100° but turns up after 4 mm: the 3 mm chord still reads 100°,
         // the 10 mm chord reads much less.

@@ -9,7 +9,11 @@
 
 use std::process::ExitCode;
 
-use ::anatomy::{builtin_case, morphometry, Distribution, Morphometry, Side, BUILTIN_SPECS};
+use ::anatomy::{
+    augmented_morphometry, builtin_case, morphometry, Distribution, Morphometry, Side,
+    BUILTIN_SPECS,
+};
+use anyhow::Context;
 use serde::Serialize;
 
 use crate::common::load_case;
@@ -26,6 +30,20 @@ pub struct Args {
     /// cases hard01 … hard20, or case JSON files; repeat the flag or separate with commas).
     #[arg(long = "case", visible_alias = "cases", value_delimiter = ',')]
     pub cases: Vec<String>,
+    /// Also measure this many augmented copies of every case (the paper's height/width
+    /// scaling, as the env draws it) and summarise them beside the unaugmented cases, with
+    /// the share of values outside the literature's mean ± 2 SD (0 = off).
+    #[arg(long, default_value_t = 0, value_name = "DRAWS")]
+    pub augmented: usize,
+    /// First seed of the augmentation draws (draw k uses seed + k).
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Smallest augmentation scale factor (the paper: 0.7).
+    #[arg(long, default_value_t = 0.7)]
+    pub min_scale: f64,
+    /// Largest augmentation scale factor (the paper: 1.3).
+    #[arg(long, default_value_t = 1.3)]
+    pub max_scale: f64,
 }
 
 /// The paper's six Table 1 values for one case.
@@ -49,6 +67,13 @@ struct Row {
     split: Option<&'static str>,
     #[serde(skip_serializing_if = "Option::is_none")]
     paper: Option<Paper>,
+    /// With `--augmented N`: per device-relevant measure (`SideMorphometry` key), the
+    /// distribution over the N augmented copies, both sides pooled.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    augmented: Option<std::collections::BTreeMap<&'static str, Distribution>>,
+    /// The augmented copies' morphometry (not printed; summarised above and in the text).
+    #[serde(skip)]
+    draws: Vec<Morphometry>,
 }
 
 /// The six measured values in Table 1 order; a missing value (a case without that vessel)
@@ -69,60 +94,94 @@ fn measured(m: &Morphometry) -> [f64; 6] {
 /// literature's value for the summary (text, with its source in docs/anatomy.md).
 struct Measure {
     title: &'static str,
+    /// The key of the measure in `--json`'s `augmented` object (a `SideMorphometry` field).
+    key: &'static str,
     get: fn(&::anatomy::SideMorphometry) -> Option<f64>,
     literature: &'static str,
+    /// The literature's mean ± 2 SD where it gives a mean and SD (≈ 95 % of a population;
+    /// for tortuosity, the range of the paper's Table 1), for the share of values outside
+    /// it; `None` where it gives no spread.
+    range: Option<(f64, f64)>,
 }
 
-const MEASURES: [Measure; 10] = [
+const MEASURES: [Measure; 11] = [
     Measure {
         title: "MCA 3mm",
+        key: "mca_takeoff_3mm_deg",
         get: |s| s.mca_takeoff_3mm_deg,
         literature: "44 ± 9°",
+        range: Some((26.0, 62.0)),
     },
     Measure {
         title: "MCA 5mm",
+        key: "mca_takeoff_5mm_deg",
         get: |s| s.mca_takeoff_5mm_deg,
         literature: "44 ± 9°",
+        range: Some((26.0, 62.0)),
     },
     Measure {
         title: "ACA 3mm",
+        key: "aca_takeoff_3mm_deg",
         get: |s| s.aca_takeoff_3mm_deg,
         literature: "≈ 100 ± 11°",
+        range: Some((78.0, 122.0)),
     },
     Measure {
         title: "ACA 5mm",
+        key: "aca_takeoff_5mm_deg",
         get: |s| s.aca_takeoff_5mm_deg,
         literature: "≈ 100 ± 11°",
+        range: Some((78.0, 122.0)),
     },
     Measure {
         title: "M1–A1 10mm",
+        key: "mca_aca_angle_deg",
         get: |s| s.mca_aca_angle_deg,
         literature: "143.7 ± 10.7°",
+        range: Some((122.3, 165.1)),
     },
     Measure {
         title: "turn 10mm",
+        key: "max_turn_10mm_deg",
         get: |s| s.max_turn_10mm_deg,
         literature: "tight loops 95–110°",
+        range: None,
     },
     Measure {
         title: "C4 bend",
+        key: "c4_bend_deg",
         get: |s| s.c4_bend_deg,
         literature: "87 ± 17°",
+        range: Some((53.0, 121.0)),
     },
     Measure {
         title: "C5 bend",
+        key: "c5_bend_deg",
         get: |s| s.c5_bend_deg,
         literature: "49 ± 16°",
+        range: Some((17.0, 81.0)),
     },
     Measure {
         title: "ICA/M1 r",
+        key: "terminus_radius_ratio",
         get: |s| s.terminus_radius_ratio,
         literature: "1.16 (2.9 / 2.5 mm)",
+        range: None,
     },
     Measure {
         title: "M1 mm",
+        key: "m1_length_mm",
         get: |s| s.m1_length_mm,
         literature: "22.5 ± 8.1 mm",
+        range: Some((6.3, 38.7)),
+    },
+    Measure {
+        title: "ICA tort",
+        key: "ica_tortuosity",
+        get: |s| s.ica_tortuosity,
+        literature: "Table 1: 1.10–1.60",
+        // Table 1 prints two decimals: its 1.10 and 1.60 stand for [1.095, 1.605).
+        range: Some((1.095, 1.605)),
     },
 ];
 
@@ -134,6 +193,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             let case = builtin_case(s.name)?;
             rows.push(Row {
                 measured: morphometry(&case),
+                draws: augmented_draws(&case, &args)?,
                 split: Some(if s.test { "test" } else { "train" }),
                 paper: Some(Paper {
                     rica_tortuosity: s.rica_tortuosity,
@@ -143,6 +203,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
                     lica_radius_mm: s.lica_radius_mm,
                     lmca_radius_mm: s.lmca_radius_mm,
                 }),
+                augmented: None,
             });
         }
     } else {
@@ -150,9 +211,23 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             let case = load_case(&name)?;
             rows.push(Row {
                 measured: morphometry(&case),
+                draws: augmented_draws(&case, &args)?,
                 split: None,
                 paper: None,
+                augmented: None,
             });
+        }
+    }
+    if args.augmented > 0 {
+        for row in &mut rows {
+            row.augmented = Some(
+                MEASURES
+                    .iter()
+                    .filter_map(|m| {
+                        Distribution::of(side_values(&row.draws, m)).map(|d| (m.key, d))
+                    })
+                    .collect(),
+            );
         }
     }
     if args.json {
@@ -162,7 +237,91 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     print_table1(&rows);
     println!();
     print_device_measures(&rows);
+    if args.augmented > 0 {
+        println!();
+        print_augmented(&rows, &args);
+    }
     Ok(ExitCode::SUCCESS)
+}
+
+/// The morphometry of `args.augmented` augmented copies of `case` (none when 0).
+fn augmented_draws(case: &::anatomy::Case, args: &Args) -> anyhow::Result<Vec<Morphometry>> {
+    if args.augmented == 0 {
+        return Ok(Vec::new());
+    }
+    augmented_morphometry(
+        case,
+        args.augmented,
+        args.seed,
+        args.min_scale,
+        args.max_scale,
+    )
+    .with_context(|| format!("augmenting case '{}'", case.name))
+}
+
+/// The values of measure `m` on both sides of every case in `cases`.
+fn side_values<'a>(cases: &'a [Morphometry], m: &'a Measure) -> impl Iterator<Item = f64> + 'a {
+    cases
+        .iter()
+        .flat_map(move |c| Side::BOTH.map(|side| (m.get)(&c.side(side))))
+        .flatten()
+}
+
+/// Percent of `values` outside `range` (`None` without a range or values).
+fn outside_pct(values: &[f64], range: Option<(f64, f64)>) -> Option<f64> {
+    let (lo, hi) = range?;
+    if values.is_empty() {
+        return None;
+    }
+    let out = values.iter().filter(|v| **v < lo || **v > hi).count();
+    Some(100.0 * out as f64 / values.len() as f64)
+}
+
+fn print_augmented(rows: &[Row], args: &Args) {
+    println!(
+        "Under augmentation: {} draws per case, height (z) and width (x) each uniform in [{}, {}], seeds {}…; radii and depth (y) unscaled",
+        args.augmented, args.min_scale, args.max_scale, args.seed
+    );
+    println!("(outside = share of side values outside the literature's mean ± 2 SD; tortuosity: outside Table 1's range)");
+    println!();
+    println!(
+        "{:<10} | {:<34} | {:<34} | {:>12} | literature",
+        "measure",
+        "unaugmented: mean ± SD [min, max]",
+        "augmented: mean ± SD [min, max]",
+        "outside u/a"
+    );
+    let plain: Vec<Morphometry> = rows.iter().map(|r| r.measured.clone()).collect();
+    let draws: Vec<Morphometry> = rows.iter().flat_map(|r| r.draws.iter().cloned()).collect();
+    let cell = |d: Option<Distribution>| match d {
+        Some(d) => format!("{:.2} ± {:.2} [{:.2}, {:.2}]", d.mean, d.sd, d.min, d.max),
+        None => "–".into(),
+    };
+    for m in &MEASURES {
+        let u: Vec<f64> = side_values(&plain, m).collect();
+        let a: Vec<f64> = side_values(&draws, m).collect();
+        let pct =
+            |v: &[f64]| outside_pct(v, m.range).map_or("–".to_string(), |p| format!("{p:.0} %"));
+        println!(
+            "{:<10} | {:<34} | {:<34} | {:>5} / {:>4} | {}",
+            m.title,
+            cell(Distribution::of(u.iter().copied())),
+            cell(Distribution::of(a.iter().copied())),
+            pct(&u),
+            pct(&a),
+            m.literature
+        );
+    }
+    let loops = |v: &[Morphometry]| {
+        let t: Vec<f64> = v
+            .iter()
+            .flat_map(|c| Side::BOTH.map(|side| c.side(side).max_turn_10mm_deg))
+            .flatten()
+            .collect();
+        (t.iter().filter(|x| **x >= 100.0).count(), t.len())
+    };
+    let ((lu, nu), (la, na)) = (loops(&plain), loops(&draws));
+    println!("tight siphon loops (≥ 100° over 10 mm): {lu} of {nu} sides unaugmented, {la} of {na} augmented");
 }
 
 fn print_table1(rows: &[Row]) {
@@ -239,6 +398,7 @@ fn print_device_measures(rows: &[Row]) {
     println!();
     let fmt = |v: Option<f64>, title: &str| match v {
         Some(v) if title.starts_with("ICA/M1") => format!("{v:>9.2}"),
+        Some(v) if title == "ICA tort" => format!("{v:>9.3}"),
         Some(v) => format!("{v:>9.1}"),
         None => format!("{:>9}", "–"),
     };
