@@ -1,22 +1,11 @@
 //! `endonav anatomy table | generate | augment` end to end.
 
-use std::process::Command;
-
-fn endonav(args: &[&str]) -> (bool, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_endonav"))
-        .args(args)
-        .output()
-        .unwrap();
-    (
-        out.status.success(),
-        String::from_utf8(out.stdout).unwrap(),
-        String::from_utf8(out.stderr).unwrap(),
-    )
-}
+mod common;
+use common::run_text;
 
 #[test]
 fn table_json_has_the_issue_keys_and_matches_table1() {
-    let (ok, out, err) = endonav(&["anatomy", "table", "--json"]);
+    let (ok, out, err) = run_text(&["anatomy", "table", "--json"]);
     assert!(ok, "{err}");
     let rows: Vec<serde_json::Value> = serde_json::from_str(&out).unwrap();
     assert_eq!(rows.len(), 12);
@@ -67,23 +56,23 @@ fn table_json_has_the_issue_keys_and_matches_table1() {
             }
         }
     }
-    let (ok, text, _) = endonav(&["anatomy", "table"]);
+    let (ok, text, _) = run_text(&["anatomy", "table"]);
     assert!(ok && text.contains("vasc12") && text.contains("largest deviation"));
     assert!(text.contains("What the devices feel") && text.contains("C4 bend"));
     // Any case, without the paper's columns.
-    let (ok, out, err) = endonav(&["anatomy", "table", "--case", "vasc03", "--json"]);
+    let (ok, out, err) = run_text(&["anatomy", "table", "--case", "vasc03", "--json"]);
     assert!(ok, "{err}");
     let rows: Vec<serde_json::Value> = serde_json::from_str(&out).unwrap();
     assert_eq!(rows.len(), 1);
     assert!(rows[0].get("paper").is_none() && rows[0]["r_c4_bend_deg"].is_number());
-    let (ok, _, err) = endonav(&["anatomy", "table", "--case", "no-such-case"]);
+    let (ok, _, err) = run_text(&["anatomy", "table", "--case", "no-such-case"]);
     assert!(!ok && err.contains("no-such-case"), "{err}");
 }
 
 #[test]
 fn table_summarises_augmented_draws() {
     let args = ["anatomy", "table", "--case", "vasc03", "--augmented", "5"];
-    let (ok, out, err) = endonav(&[&args[..], &["--json"]].concat());
+    let (ok, out, err) = run_text(&[&args[..], &["--json"]].concat());
     assert!(ok, "{err}");
     let rows: Vec<serde_json::Value> = serde_json::from_str(&out).unwrap();
     let aug = &rows[0]["augmented"];
@@ -106,9 +95,9 @@ fn table_summarises_augmented_draws() {
         aug["mca_takeoff_3mm_deg"]["sd"].as_f64().unwrap() > 0.5,
         "{aug}"
     );
-    let (ok, text, err) = endonav(&args);
+    let (ok, text, err) = run_text(&args);
     assert!(ok && text.contains("Under augmentation: 5 draws"), "{err}");
-    let (ok, _, err) = endonav(&[&args[..], &["--min-scale", "0.01"]].concat());
+    let (ok, _, err) = run_text(&[&args[..], &["--min-scale", "0.01"]].concat());
     assert!(
         !ok && err.contains("min_scale") && err.contains("vasc03"),
         "{err}"
@@ -121,7 +110,7 @@ fn generate_then_augment_round_trip() {
     std::fs::create_dir_all(&dir).unwrap();
     let case = dir.join("case.json");
     let aug = dir.join("aug.json");
-    let (ok, out, err) = endonav(&[
+    let (ok, out, err) = run_text(&[
         "anatomy",
         "generate",
         "--seed",
@@ -142,7 +131,7 @@ fn generate_then_augment_round_trip() {
     let m = anatomy::morphometry(&c);
     assert!((m.rica_tortuosity.unwrap() - 1.3).abs() < 1e-4);
     assert!((m.lmca_radius_mm.unwrap() - 1.2).abs() < 1e-12);
-    let (ok, _, err) = endonav(&[
+    let (ok, _, err) = run_text(&[
         "anatomy",
         "augment",
         case.to_str().unwrap(),
@@ -154,7 +143,7 @@ fn generate_then_augment_round_trip() {
     assert!(ok, "{err}");
     anatomy::Case::load(&aug).unwrap();
     // Unreachable requests fail with a message, not a panic.
-    let (ok, _, err) = endonav(&[
+    let (ok, _, err) = run_text(&[
         "anatomy",
         "generate",
         "--seed",

@@ -2,14 +2,8 @@
 //! consistent numbers, the expert beats the baselines, demonstrations round-trip through
 //! their on-disk format, bad input is an error message (not a panic).
 
-use std::process::Command;
-
-fn endonav(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_endonav"))
-        .args(args)
-        .output()
-        .unwrap()
-}
+mod common;
+use common::run;
 
 fn tmp(name: &str) -> std::path::PathBuf {
     let d = std::env::temp_dir().join(format!("endonav-cli-{name}-{}", std::process::id()));
@@ -20,7 +14,7 @@ fn tmp(name: &str) -> std::path::PathBuf {
 #[test]
 fn eval_json_report_has_the_paper_metrics_per_case() {
     let render = tmp("render");
-    let out = endonav(&[
+    let out = run(&[
         "eval",
         "--controller",
         "expert",
@@ -109,7 +103,7 @@ fn eval_json_report_has_the_paper_metrics_per_case() {
 #[test]
 fn demonstrations_round_trip_through_the_file_format() {
     let dir = tmp("demo");
-    let out = endonav(&[
+    let out = run(&[
         "demo",
         "record",
         "--controller",
@@ -141,14 +135,14 @@ fn demonstrations_round_trip_through_the_file_format() {
             assert!(w[1].action.is_some());
         }
     }
-    let stats = endonav(&["demo", "stats", dir.to_str().unwrap()]);
+    let stats = run(&["demo", "stats", dir.to_str().unwrap()]);
     assert!(
         stats.status.success(),
         "{}",
         String::from_utf8_lossy(&stats.stderr)
     );
     // Recording into a non-empty set is refused.
-    let again = endonav(&[
+    let again = run(&[
         "demo",
         "record",
         "--cases",
@@ -174,7 +168,7 @@ fn eval_rejects_bad_input_with_a_message() {
             "1",
         ],
     ] {
-        let out = endonav(&args);
+        let out = run(&args);
         assert!(!out.status.success(), "{args:?} succeeded");
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(!err.contains("panicked"), "{args:?}: {err}");

@@ -4,20 +4,10 @@
 //! marker is lost resumes from its checkpoint to an immediate finish, a different spec is
 //! refused, and the report has a row per reward and per baseline with the metric columns.
 
+mod common;
+use common::{assert_success, csv_without_wall_clock, endonav};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn endonav() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_endonav"))
-}
-
-fn assert_success(out: &Output) {
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-}
+use std::process::Output;
 
 const SPEC: &str = r#"
 name = "tiny"
@@ -193,19 +183,6 @@ fn tiny_grid_runs_resumes_without_retraining_and_reports() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
-/// Drops the third column (`wall_s`, the only clock reading) of each CSV row.
-fn without_wall_clock(csv: &str) -> Vec<String> {
-    csv.lines()
-        .map(|l| {
-            let mut cells: Vec<&str> = l.split(',').collect();
-            if cells.len() > 2 {
-                cells.remove(2);
-            }
-            cells.join(",")
-        })
-        .collect()
-}
-
 /// Same spec, same seeds, two output folders: every run's evaluations and training log are
 /// identical apart from wall-clock time, and so are the report's result tables.
 #[test]
@@ -226,8 +203,8 @@ fn the_same_spec_gives_the_same_grid() {
         assert_success(&run_grid(&spec, &out, false));
         let run = out.join("runs/r4-seed0");
         logs.push((
-            without_wall_clock(&read(run.join("metrics.csv"))),
-            without_wall_clock(&read(run.join("progress.csv"))),
+            csv_without_wall_clock(&run.join("metrics.csv")),
+            csv_without_wall_clock(&run.join("progress.csv")),
         ));
         let rep = endonav()
             .args(["experiment", "report"])

@@ -3,15 +3,10 @@
 //! the run folder holds what docs/irl.md lists, and the checks are printed. Bad input is an
 //! error message, not a panic.
 
+mod common;
+use common::run;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn endonav(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_endonav"))
-        .args(args)
-        .output()
-        .unwrap()
-}
+use std::process::Output;
 
 fn tmp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("endonav-irl-{name}-{}", std::process::id()));
@@ -38,7 +33,7 @@ fn irl_train_then_eval_on_expert_demonstrations() {
     let demos = root.join("demos");
     let model = root.join("irl-right");
     // 2 demonstrations per side on vasc01 (the paper's protocol, for one case).
-    ok(&endonav(&[
+    ok(&run(&[
         "demo",
         "record",
         "--per-case",
@@ -50,7 +45,7 @@ fn irl_train_then_eval_on_expert_demonstrations() {
         "--out",
         s(&demos),
     ]));
-    let train = endonav(&[
+    let train = run(&[
         "irl",
         "train",
         "--demos",
@@ -103,7 +98,7 @@ fn irl_train_then_eval_on_expert_demonstrations() {
     assert_eq!(&png[1..4], b"PNG");
 
     // A second train into the same folder needs --force.
-    let again = endonav(&[
+    let again = run(&[
         "irl",
         "train",
         "--demos",
@@ -117,7 +112,7 @@ fn irl_train_then_eval_on_expert_demonstrations() {
     assert!(String::from_utf8_lossy(&again.stderr).contains("--force"));
 
     // eval: the checks, as JSON, on new background rollouts (seed 1).
-    let eval = endonav(&[
+    let eval = run(&[
         "irl",
         "eval",
         s(&model),
@@ -147,7 +142,7 @@ fn irl_train_then_eval_on_expert_demonstrations() {
     assert!(rep["learned_term_sd"].as_f64().unwrap() >= 0.0);
     assert!(rep["dense_term_mean_abs"].as_f64().unwrap() > 0.0);
     // The table form prints the same checks.
-    let table = endonav(&[
+    let table = run(&[
         "irl",
         "eval",
         s(&model),
@@ -200,7 +195,7 @@ fn irl_bad_input_is_an_error_message() {
             "--bin-mm",
         ),
     ] {
-        let out = endonav(&args);
+        let out = run(&args);
         assert!(!out.status.success(), "{args:?}");
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(!err.contains("panicked"), "{err}");

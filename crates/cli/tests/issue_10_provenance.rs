@@ -3,20 +3,10 @@
 //! refuse a run whose case geometry or settings changed, naming what changed, unless
 //! `--allow-changed-provenance`. A run folder made before provenance existed gets a warning.
 
+mod common;
+use common::{assert_success, endonav};
 use std::path::Path;
-use std::process::{Command, Output};
-
-fn endonav() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_endonav"))
-}
-
-fn assert_success(out: &Output) {
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-}
+use std::process::Output;
 
 fn stderr(out: &Output) -> String {
     String::from_utf8_lossy(&out.stderr).into_owned()

@@ -2,17 +2,12 @@
 //! that re-imports with identical targets (the Slicer output stays), and `--targets` selects
 //! the beyond-paper sets.
 
+mod common;
+use common::run;
 use std::path::PathBuf;
-use std::process::{Command, Output};
+use std::process::Output;
 
 use anatomy::{Case, Side, TargetSet};
-
-fn endonav(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_endonav"))
-        .args(args)
-        .output()
-        .unwrap()
-}
 
 fn ok(out: Output) -> Output {
     assert!(
@@ -35,7 +30,7 @@ fn export_writes_a_case_file_that_reimports_with_identical_targets() {
     let dir = tmp("export");
     let builtin = anatomy::builtin_case("vasc02").unwrap();
     let out = dir.join("vasc02.case.json");
-    let text = ok(endonav(&[
+    let text = ok(run(&[
         "anatomy",
         "export",
         "vasc02",
@@ -51,7 +46,7 @@ fn export_writes_a_case_file_that_reimports_with_identical_targets() {
 
     // A generated case file, exported again with --case-file under another extension.
     let gen = dir.join("g.json");
-    ok(endonav(&[
+    ok(run(&[
         "anatomy",
         "generate",
         "--seed",
@@ -60,7 +55,7 @@ fn export_writes_a_case_file_that_reimports_with_identical_targets() {
         gen.to_str().unwrap(),
     ]));
     let again = dir.join("g-export.json");
-    ok(endonav(&[
+    ok(run(&[
         "anatomy",
         "export",
         gen.to_str().unwrap(),
@@ -80,7 +75,7 @@ fn export_writes_a_case_file_that_reimports_with_identical_targets() {
 
     // .mrk.json still writes Slicer centerlines.
     let mrk = dir.join("vasc02.mrk.json");
-    ok(endonav(&[
+    ok(run(&[
         "anatomy",
         "export",
         "vasc02",
@@ -95,7 +90,7 @@ fn export_writes_a_case_file_that_reimports_with_identical_targets() {
 #[test]
 fn eval_runs_on_the_beyond_paper_target_sets() {
     for set in ["aca", "m2-superior"] {
-        let out = ok(endonav(&[
+        let out = ok(run(&[
             "eval",
             "--controller",
             "push",
@@ -112,7 +107,7 @@ fn eval_runs_on_the_beyond_paper_target_sets() {
         let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
         assert!(v["overall"].is_object(), "{v}");
     }
-    let out = endonav(&["eval", "--targets", "m2", "--episodes", "1"]);
+    let out = run(&["eval", "--targets", "m2", "--episodes", "1"]);
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("m2-superior"), "{err}");

@@ -4,15 +4,10 @@
 //! equal the two single-case evaluations, and the overall figure is the episode-weighted
 //! mean of the rows; `anatomy generate` without `--name` names a case after its file.
 
+mod common;
+use common::run;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn endonav(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_endonav"))
-        .args(args)
-        .output()
-        .unwrap()
-}
+use std::process::Output;
 
 fn ok(out: Output) -> Output {
     assert!(
@@ -47,7 +42,7 @@ fn generate(dir: &Path, seed: &str, file: &str, name: Option<&str>) -> String {
     if let Some(n) = name {
         args.extend(["--name", n]);
     }
-    ok(endonav(&args));
+    ok(run(&args));
     out.to_str().unwrap().to_string()
 }
 
@@ -58,7 +53,7 @@ fn case_name(path: &str) -> String {
 }
 
 fn eval(cases: &str) -> serde_json::Value {
-    let out = ok(endonav(&[
+    let out = ok(run(&[
         "eval",
         "--controller",
         "push",
@@ -116,7 +111,7 @@ fn cases_with_one_name_get_one_row_each_equal_to_their_own_evaluation() {
     assert!((overall["success_rate"].as_f64().unwrap() - s / n).abs() < 1e-12);
     assert!((overall["steps"].as_f64().unwrap() - steps / n).abs() < 1e-9);
     // The text table has both rows and says where each came from.
-    let text = ok(endonav(&[
+    let text = ok(run(&[
         "eval",
         "--controller",
         "push",

@@ -5,13 +5,11 @@
 //! with an error naming the file, never loaded. A second writer on a run folder is refused
 //! (exit status 75) while the first lives, and the lock goes with a SIGKILLed holder.
 
+mod common;
+use common::{csv_without_wall_clock, endonav};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
-
-fn endonav() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_endonav"))
-}
 
 const TINY: &str = "total_steps = 480\nn_envs = 2\nphase_steps = 40\nheatup_steps = 80\n\
     updates_per_step = 0.25\nlstm_units = 8\nhidden = [16]\nbatch_size = 4\nsequence_steps = 4\n\
@@ -22,23 +20,6 @@ fn scratch(name: &str) -> PathBuf {
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d
-}
-
-/// `metrics.csv` without its wall-clock column.
-fn numbers(run: &Path) -> Vec<String> {
-    let text = std::fs::read_to_string(run.join("metrics.csv")).unwrap();
-    let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
-    let wall = header.iter().position(|h| *h == "wall_s").unwrap();
-    text.lines()
-        .map(|l| {
-            l.split(',')
-                .enumerate()
-                .filter(|(i, _)| *i != wall)
-                .map(|(_, c)| c)
-                .collect::<Vec<_>>()
-                .join(",")
-        })
-        .collect()
 }
 
 fn train(config: &Path, run: &Path) -> Command {
@@ -76,7 +57,7 @@ fn killed_runs_resume_to_the_uninterrupted_numbers() {
         String::from_utf8_lossy(&out.stderr)
     );
     let full = t0.elapsed();
-    let want = numbers(&reference);
+    let want = csv_without_wall_clock(&reference.join("metrics.csv"));
     assert_eq!(want.len(), 5, "header + 4 evaluations");
 
     // A seeded LCG for the kill moments: within the first 90 % of an uninterrupted run's time.
@@ -117,7 +98,11 @@ fn killed_runs_resume_to_the_uninterrupted_numbers() {
             }
             assert!(kills < 40, "the run never finished between kills");
         }
-        assert_eq!(numbers(&run), want, "trial {trial}: resumed run differs");
+        assert_eq!(
+            csv_without_wall_clock(&run.join("metrics.csv")),
+            want,
+            "trial {trial}: resumed run differs"
+        );
     }
     assert!(
         kills >= 3,

@@ -3,12 +3,10 @@
 //! `eval` and `simulate`. Each test sets a non-default wall friction and shows that the
 //! episodes differ from the default ones and that the output records it.
 
+mod common;
+use common::endonav;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn endonav() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_endonav"))
-}
+use std::process::Output;
 
 fn ok(out: Output) -> Output {
     assert!(

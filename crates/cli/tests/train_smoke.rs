@@ -3,19 +3,8 @@
 //! files, evaluation reads the best checkpoint, and on the navigation task `endonav eval
 //! --checkpoint` repeats the run's own evaluation exactly (same episodes, same numbers).
 
-use std::process::{Command, Output};
-
-fn endonav() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_endonav"))
-}
-
-fn assert_success(out: &Output) {
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-}
+mod common;
+use common::{assert_success, endonav};
 
 #[test]
 fn train_resume_and_eval_a_tiny_run() {
