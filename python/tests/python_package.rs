@@ -2,9 +2,9 @@
 //!
 //! Why from a Rust test: the README's one test command (which CI runs) then covers the
 //! wheel too. This test does what a user on a fresh machine does: creates a virtual
-//! environment, installs maturin, gymnasium, numpy, pytest, hypothesis and ray into it from PyPI, builds
-//! the wheel with maturin from this repository, installs it, and runs `pytest
-//! python/tests` against the installed package (from outside the source tree, so the
+//! environment, installs maturin, gymnasium, numpy, pytest, hypothesis, ray and pyarrow into
+//! it from PyPI, builds the wheel with maturin from this repository, installs it, and runs
+//! `pytest python/tests` against the installed package (from outside the source tree, so the
 //! installed wheel is what is imported).
 //!
 //! The environment is kept in cargo's target directory (`target/tmp/endonav-venv`) and
@@ -28,6 +28,8 @@ const REQUIREMENTS: &[&str] = &[
     "hypothesis>=6",
     // python -m endonav.ray (the experiment grid on Ray) and its test; about 50 s to install.
     "ray>=2.9,<3",
+    // python -m endonav.ray --storage URI (pyarrow.fs) and its test; about 23 s to install.
+    "pyarrow>=14",
 ];
 
 fn run(cmd: &mut Command, what: &str) -> Result<String, String> {
@@ -83,7 +85,7 @@ fn python_package_builds_and_passes_pytest() -> Result<(), String> {
     // 1. The virtual environment with the build and test tools.
     let check = [
         "-c",
-        "import maturin, gymnasium, numpy, pytest, ray, hypothesis",
+        "import maturin, gymnasium, numpy, pytest, ray, hypothesis, pyarrow",
     ];
     if !(py.exists()
         && Command::new(&py)

@@ -74,6 +74,10 @@ pub struct PlanArgs {
     /// "dir"}]}`; status is `new`, `restart`, `resume` or `finished`).
     #[arg(long)]
     pub json: bool,
+    /// Check the spec and the folder and list the runs, but create nothing (a cluster
+    /// driver checks its input this way before it starts anything).
+    #[arg(long)]
+    pub dry_run: bool,
 }
 
 /// Arguments of `endonav experiment report`.
@@ -94,24 +98,39 @@ pub fn run(cmd: ExperimentCmd) -> Result<ExitCode> {
 
 /// The spec at `spec_path`, checked runnable, and its experiment folder `out`: resumed
 /// (the folder's spec must match) when `resume` and the folder has a spec, else created.
+/// With `create` false nothing is written: a folder that would be created is only checked
+/// (absent or empty) and returned as it would be.
 fn open_grid(
     spec_path: &Path,
     out: &Path,
     resume: bool,
+    create: bool,
 ) -> Result<(ExperimentSpec, ExperimentDir)> {
     let spec = ExperimentSpec::load(spec_path)?;
     spec.check_runnable()
         .context("checking that every reward of the spec can run")?;
     let x = if resume && out.join(SPEC_FILE).exists() {
         ExperimentDir::resume(out, &spec)?
-    } else {
+    } else if create {
         ExperimentDir::create(out, &spec)?
+    } else {
+        // `ExperimentDir::create`'s own check, without its writes.
+        if out.exists() && std::fs::read_dir(out).map_or(true, |mut d| d.next().is_some()) {
+            bail!(
+                "{}: exists and is not empty, and holds no {SPEC_FILE}: not an experiment folder",
+                out.display()
+            );
+        }
+        ExperimentDir {
+            dir: out.to_path_buf(),
+            spec: spec.clone(),
+        }
     };
     Ok((spec, x))
 }
 
 fn run_grid(args: &RunArgs) -> Result<ExitCode> {
-    let (spec, x) = open_grid(&args.spec, &args.out, args.resume)?;
+    let (spec, x) = open_grid(&args.spec, &args.out, args.resume, true)?;
     let stop = stop_on_ctrl_c()?;
     let runs = selected_runs(&spec, &args.only)?;
     for (i, &id) in runs.iter().enumerate() {
@@ -195,7 +214,7 @@ fn selected_runs(spec: &ExperimentSpec, only: &[String]) -> Result<Vec<agent::ex
 
 /// `endonav experiment plan`: the folder made ready and its runs listed.
 fn plan(args: &PlanArgs) -> Result<ExitCode> {
-    let (spec, x) = open_grid(&args.spec, &args.out, true)?;
+    let (spec, x) = open_grid(&args.spec, &args.out, true, !args.dry_run)?;
     let runs: Vec<serde_json::Value> = spec
         .runs()
         .into_iter()
