@@ -1,7 +1,8 @@
 """Run an experiment grid on Ray: ``python -m endonav.ray run SPEC --out DIR``.
 
 Every (reward, seed) run of an experiment spec (the format of ``endonav experiment run``,
-unchanged) becomes one Ray task with declared resources (``--cpus-per-trial``). A task runs
+unchanged) becomes one Ray task with declared resources (``--cpus-per-trial``,
+``--gpus-per-trial``). A task runs
 the Rust trainer as the ``endonav`` binary::
 
     endonav experiment run SPEC --out DIR --resume --only r1-seed0
@@ -289,12 +290,19 @@ def _kill_group(proc) -> None:
         pass
 
 
-def run_trial(endonav: str, spec: str, out: str, name: str, lock_wait_s: float = 600.0) -> dict:
+def run_trial(
+    endonav: str, spec: str, spec_text: str, out: str, name: str, lock_wait_s: float = 600.0
+) -> dict:
     """One trial in a shared folder: the trainer on run ``name`` until it finishes; returns
     its done marker. Runs in a Ray worker (or anywhere). Raises on a trainer failure."""
     _record_attempt(out, name)
-    cmd = [endonav, "experiment", "run", spec, "--out", out, "--resume", "--only", name]
-    _train(cmd, name, lock_wait_s)
+    scratch = Path(tempfile.mkdtemp(prefix=f"endonav-{name}-"))
+    try:
+        spec_file = _spec_here(spec, spec_text, scratch)
+        cmd = [endonav, "experiment", "run", spec_file, "--out", out, "--resume", "--only", name]
+        _train(cmd, name, lock_wait_s)
+    finally:
+        shutil.rmtree(scratch, ignore_errors=True)
     return json.loads((Path(out) / "runs" / f"{name}.done.json").read_text())
 
 
@@ -589,7 +597,7 @@ def run_grid(
                 submit = lambda n: trial.remote(binary, spec, spec_text, storage, n, sync_s)  # noqa: E731
             else:
                 trial = ray.remote(run_trial).options(**opts)
-                submit = lambda n: trial.remote(binary, spec, out, n)  # noqa: E731
+                submit = lambda n: trial.remote(binary, spec, spec_text, out, n)  # noqa: E731
             pending = {submit(n): n for n in names if states[n] != "finished"}
             for n in pending.values():
                 states[n] = "running"
