@@ -14,6 +14,7 @@ workspace's target/release/endonav).
 import json
 import os
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -67,6 +68,17 @@ def endonav_bin():
 
 
 @pytest.fixture(scope="module")
+def cluster():
+    """A local Ray cluster of 2 CPUs, shared by the grid tests (a cluster start costs 5–15 s
+    here); each test's driver joins it with ``--address``, as on a real cluster."""
+    ray.init(address="local", num_cpus=2, log_to_driver=False)
+    try:
+        yield ray.get_runtime_context().gcs_address
+    finally:
+        ray.shutdown()
+
+
+@pytest.fixture(scope="module")
 def spec(tmp_path_factory):
     path = tmp_path_factory.mktemp("spec") / "tiny.toml"
     path.write_text(SPEC)
@@ -75,14 +87,28 @@ def spec(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def ref(tmp_path_factory, spec, endonav_bin):
-    """The same grid run locally, uninterrupted."""
+    """The same grid run locally, uninterrupted: started here (so it overlaps the cluster's
+    start), its folder returned by the function this fixture gives once it has finished."""
     out = tmp_path_factory.mktemp("ref") / "ref"
-    subprocess.run(
+    proc = subprocess.Popen(
         [endonav_bin, "experiment", "run", str(spec), "--out", str(out)],
-        check=True,
-        capture_output=True,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
     )
-    return out
+
+    err = []
+
+    def finished() -> Path:
+        if not err:
+            err.append(proc.communicate()[1])
+        assert proc.returncode == 0, err[0]
+        return out
+
+    yield finished
+    if proc.poll() is None:
+        proc.kill()
+        proc.wait()
 
 
 def numbers(run: Path) -> list:
@@ -128,7 +154,7 @@ def check_grid(proc, killed, folder: Path, out: Path, ref: Path):
     assert attempts[0]["worker_pid"] == killed
     assert "r1-seed0" in log and "finished" in log, log
     for name in RUNS:
-        assert numbers(out / "runs" / name) == numbers(ref / "runs" / name), name
+        assert numbers(out / "runs" / name) == numbers(ref() / "runs" / name), name
         assert (out / "runs" / f"{name}.done.json").exists()
 
 
@@ -145,24 +171,26 @@ def test_missing_binary_is_a_clear_error(tmp_path):
         endonav_ray.find_endonav(str(tmp_path / "no-such-endonav"))
 
 
-def test_grid_on_ray_survives_a_killed_worker_and_reports(tmp_path, spec, ref, endonav_bin):
+def test_grid_on_ray_survives_a_killed_worker_and_reports(tmp_path, ref, cluster, spec, endonav_bin):
     t0 = time.monotonic()
     grid = tmp_path / "grid"
-    proc = driver(spec, "--out", grid, "--cpus-per-trial", 1, "--endonav", endonav_bin)
+    proc = driver(
+        spec, "--out", grid, "--address", cluster, "--cpus-per-trial", 1, "--endonav", endonav_bin
+    )
     killed = kill_after_first_checkpoint(proc, grid, "r1-seed0")
     check_grid(proc, killed, grid, grid, ref)
     check_report(grid, endonav_bin)
     print(f"grid on Ray, shared folder, a kill: {time.monotonic() - t0:.1f} s")
 
 
-def test_grid_with_storage_uri_survives_a_killed_worker(tmp_path, spec, ref, endonav_bin):
+def test_grid_with_storage_uri_survives_a_killed_worker(tmp_path, ref, cluster, spec, endonav_bin):
     t0 = time.monotonic()
     store = tmp_path / "store"  # the "bucket": it exists, the experiment folder in it not yet
     store.mkdir()
     out = tmp_path / "results"
     proc = driver(
         spec, "--storage", store.as_uri() + "/exp", "--out", out, "--sync-every", 0.2,
-        "--endonav", endonav_bin,
+        "--address", cluster, "--endonav", endonav_bin,
     )
     killed = kill_after_first_checkpoint(proc, store / "exp", "r1-seed0")
     check_grid(proc, killed, store / "exp", out, ref)
@@ -177,7 +205,7 @@ def test_grid_with_storage_uri_survives_a_killed_worker(tmp_path, spec, ref, end
     assert not list(out.glob("runs/*/checkpoint/checkpoint.bin"))
     for name in RUNS:
         assert (store / "exp" / "runs" / name / "checkpoint" / "checkpoint.bin").exists()
-        assert numbers(store / "exp" / "runs" / name) == numbers(ref / "runs" / name)
+        assert numbers(store / "exp" / "runs" / name) == numbers(ref() / "runs" / name)
     print(f"grid on Ray, file:// storage, a kill: {time.monotonic() - t0:.1f} s")
 
 
@@ -210,6 +238,18 @@ def test_an_unreachable_address_fails_within_a_bounded_time(tmp_path, spec, endo
     )
     assert rc != 0
     assert "127.0.0.1:1" in err and "cannot reach" in err, err
+    assert took < 30, took
+    assert not out.exists()
+    # An address that accepts connections but where no Ray cluster answers: ray.init would
+    # retry for minutes; the driver gives up after --connect-timeout.
+    with socket.create_server(("127.0.0.1", 0)) as silent:
+        addr = f"127.0.0.1:{silent.getsockname()[1]}"
+        rc, err, took = bad_run(
+            tmp_path, spec, "--out", out, "--address", addr, "--connect-timeout", 3,
+            "--endonav", endonav_bin,
+        )
+    assert rc != 0
+    assert addr in err and "no Ray cluster answered within 3 s" in err, err
     assert took < 30, took
     assert not out.exists()
 
