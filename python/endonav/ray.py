@@ -134,6 +134,7 @@ class Store:
         # A local folder gets written through a temporary file and a rename; an object store
         # object appears whole when its upload completes.
         self._rename = isinstance(self.fs, pafs.LocalFileSystem)
+        self._made = set()  # folders already created (one request each on an object store)
 
     def check(self) -> None:
         """The folder's parent (bucket or folder) must exist, the folder be one if it exists."""
@@ -156,6 +157,10 @@ class Store:
             raise RayGridError(f"--storage {self.uri}: the bucket {self.root} does not exist")
         if me == FileType.File:
             raise RayGridError(f"--storage {self.uri}: is a file, not a folder")
+        if me == FileType.Directory and self.read("spec.toml") is None and self.files("", False):
+            raise RayGridError(
+                f"--storage {self.uri}: holds files but no spec.toml: not an experiment folder"
+            )
 
     def _p(self, rel: str) -> str:
         return f"{self.root}/{rel}" if rel else self.root
@@ -172,7 +177,10 @@ class Store:
 
     def write(self, rel: str, data: bytes) -> None:
         path = self._p(rel)
-        self.fs.create_dir(path.rsplit("/", 1)[0], recursive=True)
+        folder = path.rsplit("/", 1)[0]
+        if folder not in self._made:
+            self.fs.create_dir(folder, recursive=True)
+            self._made.add(folder)
         target = f"{path}.{uuid.uuid4().hex[:8]}.part" if self._rename else path
         with self.fs.open_output_stream(target) as f:
             f.write(data)
