@@ -239,8 +239,8 @@ def _attempts(where, name: str) -> list:
 
 
 def _record_attempt(where, name: str, **extra) -> dict:
-    """Appends this attempt (id, host, worker pid, start time, ``extra``) to
-    ``runs/<name>.node.json``."""
+    """Appends this attempt (id, host, worker pid, start time, ``extra``: whether it starts
+    from a checkpoint, its scratch folder) to ``runs/<name>.node.json``."""
     me = {
         "id": uuid.uuid4().hex,
         "host": socket.gethostname(),
@@ -303,14 +303,19 @@ def run_trial(
 ) -> dict:
     """One trial in a shared folder: the trainer on run ``name`` until it finishes; returns
     its done marker. Runs in a Ray worker (or anywhere). Raises on a trainer failure."""
-    _record_attempt(out, name)
-    scratch = Path(tempfile.mkdtemp(prefix=f"endonav-{name}-"))
+    ck = Path(out) / "runs" / name / "checkpoint" / "checkpoint.bin"
+    _record_attempt(out, name, from_checkpoint=ck.exists())
+    scratch = None
     try:
-        spec_file = _spec_here(spec, spec_text, scratch)
+        spec_file = _spec_here(spec, spec_text, None)
+        if spec_file is None:  # not on this node: its text in a scratch folder
+            scratch = Path(tempfile.mkdtemp(prefix=f"endonav-{name}-"))
+            spec_file = _spec_here(spec, spec_text, scratch)
         cmd = [endonav, "experiment", "run", spec_file, "--out", out, "--resume", "--only", name]
         _train(cmd, name, lock_wait_s)
     finally:
-        shutil.rmtree(scratch, ignore_errors=True)
+        if scratch is not None:
+            shutil.rmtree(scratch, ignore_errors=True)
     return json.loads((Path(out) / "runs" / f"{name}.done.json").read_text())
 
 
@@ -389,14 +394,17 @@ class _Uploader:
         self.last = key
 
 
-def _spec_here(spec: str, spec_text: str, scratch: Path) -> str:
+def _spec_here(spec: str, spec_text: str, scratch: Path | None) -> str | None:
     """The spec file on this node: the driver's own if it is here unchanged (so a learner
-    preset beside it is found), else its text written into ``scratch``."""
+    preset beside it is found), else its text written into ``scratch`` (``None`` without
+    one)."""
     try:
         if Path(spec).read_text() == spec_text:
             return spec
     except OSError:
         pass
+    if scratch is None:
+        return None
     path = scratch / Path(spec).name
     path.write_text(spec_text)
     return str(path)
@@ -434,11 +442,12 @@ def run_trial_stored(
     if done is not None:
         return json.loads(done)
     scratch = Path(tempfile.mkdtemp(prefix=f"endonav-{name}-"))
-    me = _record_attempt(store, name, scratch=str(scratch))
-    _remove_dead_scratch(store, name, me)
     try:
         exp = scratch / "exp"
         store.download(["spec.toml"] + store.files(f"runs/{name}"), exp)
+        ck = exp / "runs" / name / "checkpoint" / "checkpoint.bin"
+        me = _record_attempt(store, name, scratch=str(scratch), from_checkpoint=ck.exists())
+        _remove_dead_scratch(store, name, me)
         spec_file = _spec_here(spec, spec_text, scratch)
         up = _Uploader(store, exp, name, me["id"], sync_s)
         cmd = [endonav, "experiment", "run", spec_file, "--out", str(exp), "--resume", "--only", name]

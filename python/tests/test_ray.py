@@ -152,6 +152,7 @@ def check_grid(proc, killed, folder: Path, out: Path, ref: Path):
     attempts = json.loads((folder / "runs" / "r1-seed0.node.json").read_text())["attempts"]
     assert len(attempts) >= 2, attempts
     assert attempts[0]["worker_pid"] == killed
+    assert not attempts[0]["from_checkpoint"] and attempts[-1]["from_checkpoint"], attempts
     assert "r1-seed0" in log and "finished" in log, log
     for name in RUNS:
         assert numbers(out / "runs" / name) == numbers(ref() / "runs" / name), name
@@ -169,6 +170,19 @@ def check_report(out: Path, endonav_bin):
 def test_missing_binary_is_a_clear_error(tmp_path):
     with pytest.raises(endonav_ray.RayGridError, match="not an executable"):
         endonav_ray.find_endonav(str(tmp_path / "no-such-endonav"))
+
+
+def test_a_trial_uses_the_spec_file_where_it_is_else_its_text(tmp_path):
+    spec = tmp_path / "tiny.toml"
+    spec.write_text(SPEC)
+    assert endonav_ray._spec_here(str(spec), SPEC, None) == str(spec)
+    # Another node: the driver's path is missing (or holds other text), so the text is used.
+    other = tmp_path / "node"
+    other.mkdir()
+    assert endonav_ray._spec_here(str(tmp_path / "gone.toml"), SPEC, None) is None
+    made = endonav_ray._spec_here(str(tmp_path / "gone.toml"), SPEC, other)
+    assert made == str(other / "gone.toml") and Path(made).read_text() == SPEC
+    assert endonav_ray._spec_here(str(spec), SPEC + "#", other) == str(other / "tiny.toml")
 
 
 def test_grid_on_ray_survives_a_killed_worker_and_reports(tmp_path, ref, cluster, spec, endonav_bin):
