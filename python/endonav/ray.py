@@ -556,6 +556,18 @@ def connect(address: str | None, timeout_s: float = 30.0):
     return ray
 
 
+def unplaceable(nodes: list, cpus_per_trial: float, gpus_per_trial: float) -> list:
+    """Why no node of ``nodes`` (``ray.nodes()``) can take a trial now, if none can: Ray
+    would then keep the trials pending until such a node joins (an autoscaler may add one)."""
+    alive = [n.get("Resources", {}) for n in nodes if n.get("Alive", True)]
+    why = []
+    for key, need, flag in [("CPU", cpus_per_trial, "--cpus-per-trial"), ("GPU", gpus_per_trial, "--gpus-per-trial")]:
+        have = max((r.get(key, 0.0) for r in alive), default=0.0)
+        if need > have:
+            why.append(f"{flag} {need:g}: the largest node has {have:g} {key}s")
+    return why
+
+
 def run_grid(
     spec: str,
     out: str,
@@ -596,6 +608,12 @@ def run_grid(
             plan(binary, spec, str(view), dry_run=True)
         ray = connect(address, connect_timeout_s)
         try:
+            for why in unplaceable(ray.nodes(), cpus_per_trial, gpus_per_trial):
+                print(
+                    f"warning: {why}; the trials wait until a node that large joins",
+                    file=sys.stderr,
+                    flush=True,
+                )
             # 2. The experiment folder, then one task per unfinished run.
             if store is not None:
                 grid = plan(binary, spec, str(view))

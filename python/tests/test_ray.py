@@ -185,6 +185,13 @@ def test_a_trial_uses_the_spec_file_where_it_is_else_its_text(tmp_path):
     assert endonav_ray._spec_here(str(spec), SPEC + "#", other) == str(other / "tiny.toml")
 
 
+def test_trials_no_node_can_take_are_named():
+    nodes = [{"Alive": True, "Resources": {"CPU": 2.0}}, {"Alive": False, "Resources": {"CPU": 64.0, "GPU": 8.0}}]
+    assert endonav_ray.unplaceable(nodes, 2, 0) == []
+    assert endonav_ray.unplaceable(nodes, 4, 0) == ["--cpus-per-trial 4: the largest node has 2 CPUs"]
+    assert endonav_ray.unplaceable(nodes, 1, 1) == ["--gpus-per-trial 1: the largest node has 0 GPUs"]
+
+
 def test_grid_on_ray_survives_a_killed_worker_and_reports(tmp_path, ref, cluster, spec, endonav_bin):
     t0 = time.monotonic()
     grid = tmp_path / "grid"
