@@ -33,9 +33,34 @@ pub enum BenchCmd {
     Soak(crate::bench_soak::SoakArgs),
 }
 
+/// The scene of `bench sim`.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SceneArg {
+    /// A built-in case (`--case`, `--side`): pilot deployment, then random actions.
+    Case,
+    /// The analytic S-bend of the MuJoCo peer benchmark (issue 13): a fixed push/rotate
+    /// profile from an empty tube, the same as `benches/peers/mujoco_wire.py`.
+    SBend,
+}
+
+/// Which devices the S-bend scene drives.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum DevicesArg {
+    /// The guidewire alone (the catheter stays withdrawn): the peer's counterpart.
+    Wire,
+    /// The guidewire, then the catheter following it 20 mm behind.
+    Both,
+}
+
 /// Arguments of `bench sim`.
 #[derive(clap::Args, Debug)]
 pub struct SimArgs {
+    /// Scene: a built-in case (default) or the peer benchmark's S-bend tube.
+    #[arg(long, value_enum, default_value_t = SceneArg::Case)]
+    pub scene: SceneArg,
+    /// Devices driven in the S-bend scene (default: the guidewire alone).
+    #[arg(long, value_enum)]
+    pub devices: Option<DevicesArg>,
     /// Built-in case name or case JSON file.
     #[arg(long, default_value = "vasc01")]
     pub case: String,
@@ -79,6 +104,13 @@ pub fn run(cmd: BenchCmd) -> anyhow::Result<ExitCode> {
 fn bench_sim(args: SimArgs) -> anyhow::Result<ExitCode> {
     if args.steps == 0 || args.episode_steps == 0 {
         anyhow::bail!("--steps and --episode-steps must be ≥ 1");
+    }
+    match args.scene {
+        SceneArg::SBend => return bench_sbend(&args),
+        SceneArg::Case if args.devices.is_some() => {
+            anyhow::bail!("--devices applies to --scene s-bend only")
+        }
+        SceneArg::Case => {}
     }
     let case = crate::common::load_case(&args.case)?;
     let side: Side = args.side.into();
@@ -242,6 +274,163 @@ fn bench_sim(args: SimArgs) -> anyhow::Result<ExitCode> {
             per_step_us(timings.assembly_s),
             per_step_us(timings.linear_solve_s),
             per_step_us(timings.output_s)
+        );
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Control steps per episode of the S-bend scene (13.3 s at 1/7.5 s).
+const SBEND_EPISODE_STEPS: usize = 100;
+/// The S-bend profile's push, mm/s (the same in `benches/peers/mujoco_wire.py`).
+const SBEND_PUSH_MM_S: f64 = 10.0;
+/// The S-bend profile's rotation speed of the guidewire, rad/s (sign alternating).
+const SBEND_ROTATE_RAD_S: f64 = std::f64::consts::FRAC_PI_2;
+/// Control steps between the rotation's sign changes.
+const SBEND_ROTATE_HALF_PERIOD_STEPS: usize = 8;
+/// With both devices, the catheter starts this many control steps after the wire (so it
+/// follows 20 mm behind the wire's tip at 10 mm/s), not rotated.
+const SBEND_CATHETER_DELAY_STEPS: usize = 15;
+
+/// Action of control step `k` of an S-bend episode: the guidewire pushed at 10 mm/s and
+/// rotated at ±π/2 rad/s (sign alternating every 8 steps); with both devices the catheter
+/// is pushed at 10 mm/s from step 15 on.
+fn sbend_action(k: usize, devices: DevicesArg) -> Action {
+    let sign = if (k / SBEND_ROTATE_HALF_PERIOD_STEPS).is_multiple_of(2) {
+        1.0
+    } else {
+        -1.0
+    };
+    let catheter = match devices {
+        DevicesArg::Both if k >= SBEND_CATHETER_DELAY_STEPS => DeviceAction {
+            translation_mm_s: SBEND_PUSH_MM_S,
+            rotation_rad_s: 0.0,
+        },
+        _ => DeviceAction::default(),
+    };
+    Action {
+        guidewire: DeviceAction {
+            translation_mm_s: SBEND_PUSH_MM_S,
+            rotation_rad_s: sign * SBEND_ROTATE_RAD_S,
+        },
+        catheter,
+    }
+}
+
+/// `bench sim --scene s-bend`: episodes of [`SBEND_EPISODE_STEPS`] control steps of the
+/// fixed profile from an empty tube, all timed (the reset is not), until `--steps` steps.
+fn bench_sbend(args: &SimArgs) -> anyhow::Result<ExitCode> {
+    let devices = args.devices.unwrap_or(DevicesArg::Wire);
+    let scene = physics::SBend::default();
+    let tube = scene.tubes();
+    let task = crate::simulate::load_task(args.task.as_deref(), args.params.as_deref())?;
+    let mut params = task.physics;
+    params.solver.timings = true;
+    let drive = env::PhysicsSim::drive_limits(&task);
+    let mut sim = physics::Sim::new(params, drive, scene.insertion())?;
+    let actions: Vec<Action> = (0..SBEND_EPISODE_STEPS)
+        .map(|k| sbend_action(k, devices))
+        .collect();
+    let (mut timed, mut wall_s, mut episodes) = (0usize, 0.0f64, 0usize);
+    let mut cpu_s = Some(0.0f64);
+    let (mut iters, mut facts, mut contacts, mut sum_nodes) = (0u64, 0u64, 0usize, 0usize);
+    let mut residuals: Vec<f64> = Vec::with_capacity(args.steps);
+    let mut penetration_max: f64 = 0.0;
+    // the first episode's tip path along the centerline: (progress, distance from it), mm
+    let mut path: Vec<(f64, f64)> = Vec::with_capacity(SBEND_EPISODE_STEPS);
+    let mut outs: Vec<physics::StepOutput> = Vec::with_capacity(SBEND_EPISODE_STEPS);
+    let mut last = physics::StepOutput::default();
+    while timed < args.steps {
+        sim.reset(0.0, 0.0);
+        let n = SBEND_EPISODE_STEPS.min(args.steps - timed);
+        outs.clear();
+        let t0 = std::time::Instant::now();
+        let c0 = thread_cpu_s();
+        for a in &actions[..n] {
+            let o = sim.step(&tube, a)?;
+            outs.push(o);
+        }
+        wall_s += t0.elapsed().as_secs_f64();
+        cpu_s = match (cpu_s, c0, thread_cpu_s()) {
+            (Some(acc), Some(a), Some(b)) => Some(acc + (b - a)),
+            _ => None,
+        };
+        for o in &outs {
+            iters += o.stats.iterations as u64;
+            facts += o.stats.factorizations as u64;
+            contacts += o.stats.contacts;
+            sum_nodes += o.stats.nodes;
+            residuals.push(o.stats.residual_n);
+            penetration_max = penetration_max.max(o.stats.penetration_mm);
+            if episodes == 0 {
+                path.push(scene.progress_mm(o.guidewire_tip_mm));
+            }
+        }
+        if episodes == 0 {
+            if let Some(o) = outs.pop() {
+                last = o;
+            }
+        }
+        timed += n;
+        episodes += 1;
+    }
+    residuals.sort_unstable_by(f64::total_cmp);
+    let res_pct = |q: f64| residuals[((residuals.len() - 1) as f64 * q).round() as usize];
+    let sps = timed as f64 / wall_s;
+    let sps_cpu = cpu_s.map(|c| timed as f64 / c);
+    let (_, arc2_end) = scene.arc_ends_mm();
+    let max_progress = path.iter().map(|p| p.0).fold(f64::NEG_INFINITY, f64::max);
+    let max_off = path.iter().map(|p| p.1).fold(0.0, f64::max);
+    let devices_name = match devices {
+        DevicesArg::Wire => "wire",
+        DevicesArg::Both => "both",
+    };
+    let report = serde_json::json!({
+        "scene": "s-bend",
+        "devices": devices_name,
+        "friction": params.friction,
+        "control_steps": timed,
+        "episodes": episodes,
+        "episode_steps": SBEND_EPISODE_STEPS,
+        "wall_s": wall_s,
+        "thread_cpu_s": cpu_s,
+        "control_steps_per_second": sps,
+        "control_steps_per_cpu_second": sps_cpu,
+        "real_time_factor": sps * drive.control_dt_s,
+        "mean_nodes": sum_nodes as f64 / timed as f64,
+        "mean_contacts_per_step": contacts as f64 / timed as f64,
+        "newton_iterations_per_step": iters as f64 / timed as f64,
+        "factorizations_per_step": facts as f64 / timed as f64,
+        "end_of_step_residual_n_p50": res_pct(0.5),
+        "end_of_step_residual_n_p90": res_pct(0.9),
+        "max_penetration_mm": penetration_max,
+        "final_guidewire_inserted_mm": last.guidewire_inserted_mm,
+        "final_catheter_inserted_mm": last.catheter_inserted_mm,
+        "final_tip_progress_mm": path.last().map(|p| p.0),
+        "max_tip_off_centerline_mm": max_off,
+        "tip_passed_both_arcs": max_progress > arc2_end,
+        "tip_progress_mm_every_10_steps": path.iter().step_by(10).map(|p| (p.0 * 10.0).round() / 10.0).collect::<Vec<_>>(),
+        "threads": 1,
+    });
+    if args.json {
+        println!("{}", serde_json::to_string(&report)?);
+    } else {
+        println!(
+            "endonav bench sim: S-bend, {devices_name}, μ = {}, {timed} control steps in {episodes} episodes",
+            params.friction
+        );
+        println!(
+            "  {sps:.0} control steps/s on one core, real-time factor {:.1}",
+            sps * drive.control_dt_s
+        );
+        if let Some(c) = sps_cpu {
+            println!("  {c:.0} control steps per second of this thread's CPU time");
+        }
+        println!(
+            "  wire inserted {:.1} mm, tip {:.1} mm along the centerline (the second arc ends at {arc2_end:.1} mm), at most {max_off:.2} mm off it; {:.1} contacts, {:.1} Newton iterations per step",
+            last.guidewire_inserted_mm,
+            path.last().map_or(0.0, |p| p.0),
+            contacts as f64 / timed as f64,
+            iters as f64 / timed as f64
         );
     }
     Ok(ExitCode::SUCCESS)

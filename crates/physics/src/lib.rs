@@ -47,6 +47,7 @@ mod output;
 mod params;
 mod presets;
 mod rod;
+mod sbend;
 mod sim;
 mod solver;
 pub mod tube;
@@ -59,4 +60,5 @@ pub use params::{
 };
 pub use presets::{DevicePreset, Preset, ECHELON_SHAPED_ARC_MM, STEVE_J_TIP};
 pub use rod::{Device, Loads};
+pub use sbend::SBend;
 pub use sim::{RelaxStats, Sim};
