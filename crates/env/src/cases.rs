@@ -25,6 +25,8 @@ pub struct CaseData {
     pub case: Case,
     /// Its centerline index (also the lumen the simulator sees).
     pub centerlines: Centerlines,
+    /// The carotid siphon's span on each branch (the per-step failure-class test).
+    pub siphon: crate::episode::SiphonSpans,
 }
 
 impl CaseData {
@@ -32,7 +34,12 @@ impl CaseData {
     pub fn new(case: Case) -> Result<Self> {
         case.validate()?;
         let centerlines = Centerlines::new(&case)?;
-        Ok(CaseData { case, centerlines })
+        let siphon = crate::episode::SiphonSpans::new(&case.tree);
+        Ok(CaseData {
+            case,
+            centerlines,
+            siphon,
+        })
     }
 }
 

@@ -424,7 +424,7 @@ impl<S: Simulator> Env<S> {
             residual_n: snapshot.residual_n,
             path_length_mm,
             wrong_branch,
-            in_siphon: crate::episode::in_siphon(&ep.case.case.tree, &wire_loc),
+            in_siphon: ep.case.siphon.contains(&wire_loc),
             reward: terms.total,
         });
         let truncated = truncation.is_some();

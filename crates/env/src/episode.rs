@@ -68,13 +68,22 @@ pub fn truncation(
 /// True when `loc` lies in the carotid siphon: on an ICA, between the start of its cavernous
 /// segment (C3–C4) and the start of its supraclinoid segment (C6), by the branch's segment
 /// marks. False on an ICA without those marks (most imports) and on every other artery.
+///
+/// This computes the branch's arc lengths on every call; the env asks [`SiphonSpans`],
+/// built once per case, instead (the same answer).
 pub fn in_siphon(tree: &anatomy::VesselTree, loc: &anatomy::CenterlineLocation) -> bool {
+    tree.branches
+        .get(loc.branch)
+        .and_then(siphon_span_mm)
+        .is_some_and(|(from, to)| loc.arc_mm >= from && loc.arc_mm < to)
+}
+
+/// The siphon's arc-length span on a branch, [from, to) mm, if the branch is an ICA with
+/// both segment marks.
+fn siphon_span_mm(b: &anatomy::Branch) -> Option<(f64, f64)> {
     use anatomy::{Artery, IcaSegment};
-    let Some(b) = tree.branches.get(loc.branch) else {
-        return false;
-    };
     if b.label.artery != Artery::Ica {
-        return false;
+        return None;
     }
     let arcs = b.arc_lengths_mm();
     let start = |seg: IcaSegment| {
@@ -83,12 +92,36 @@ pub fn in_siphon(tree: &anatomy::VesselTree, loc: &anatomy::CenterlineLocation) 
             .find(|m| m.segment == seg)
             .and_then(|m| arcs.get(m.start_point).copied())
     };
-    match (
-        start(IcaSegment::Cavernous),
-        start(IcaSegment::Supraclinoid),
-    ) {
-        (Some(from), Some(to)) => loc.arc_mm >= from && loc.arc_mm < to,
-        _ => false,
+    Some((
+        start(IcaSegment::Cavernous)?,
+        start(IcaSegment::Supraclinoid)?,
+    ))
+}
+
+/// The carotid siphon's arc-length span on each branch of a tree, computed once (when a case
+/// is indexed), so that the per-step [`in_siphon`] test does not rebuild a branch's arc
+/// lengths every step.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SiphonSpans {
+    /// Per branch: [from, to) mm along it, or `None` (not an ICA, or no segment marks).
+    spans_mm: Vec<Option<(f64, f64)>>,
+}
+
+impl SiphonSpans {
+    /// The spans of every branch of `tree`.
+    pub fn new(tree: &anatomy::VesselTree) -> Self {
+        SiphonSpans {
+            spans_mm: tree.branches.iter().map(siphon_span_mm).collect(),
+        }
+    }
+
+    /// As [`in_siphon`] on the tree these spans were built from.
+    pub fn contains(&self, loc: &anatomy::CenterlineLocation) -> bool {
+        self.spans_mm
+            .get(loc.branch)
+            .copied()
+            .flatten()
+            .is_some_and(|(from, to)| loc.arc_mm >= from && loc.arc_mm < to)
     }
 }
 
@@ -287,6 +320,29 @@ mod tests {
             .unwrap();
         assert!(!in_siphon(tree, &at(m1, 0.5 * (from + to))));
         assert!(!in_siphon(tree, &at(tree.branches.len() + 3, 1.0)));
+        // the spans built once per case give the same answer everywhere, on every case
+        for name in ["vasc01", "vasc02", "vasc03"] {
+            let case = anatomy::builtin_case(name).unwrap();
+            let tree = &case.tree;
+            let spans = SiphonSpans::new(tree);
+            for (b, br) in tree.branches.iter().enumerate() {
+                let len = br.arc_lengths_mm().last().copied().unwrap_or(0.0);
+                for k in 0..=400 {
+                    let loc = at(b, len * k as f64 / 400.0);
+                    assert_eq!(
+                        spans.contains(&loc),
+                        in_siphon(tree, &loc),
+                        "{name} {b} {k}"
+                    );
+                }
+            }
+            assert_eq!(
+                spans.contains(&at(tree.branches.len() + 3, 1.0)),
+                in_siphon(tree, &at(tree.branches.len() + 3, 1.0))
+            );
+        }
+        let spans = SiphonSpans::new(&anatomy::builtin_case("vasc01").unwrap().tree);
+        assert!(spans.contains(&at(id, from)) && !spans.contains(&at(id, to)));
     }
 
     #[test]

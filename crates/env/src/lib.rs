@@ -104,7 +104,7 @@ pub use demo::{
 pub use env::Env;
 pub use episode::{
     in_siphon, terminal, tip_force_reading, tip_force_readings, truncation, EpisodeSpec, ResetInfo,
-    StepInfo, StepOutcome, TipForceReadings, TruncationReason,
+    SiphonSpans, StepInfo, StepOutcome, TipForceReadings, TruncationReason,
 };
 pub use error::{EnvError, Result};
 pub use expert::{Expert, ExpertParams};
