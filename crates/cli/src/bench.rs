@@ -106,6 +106,7 @@ fn bench_sim(args: SimArgs) -> anyhow::Result<ExitCode> {
     let mut timings = physics::StageTimings::default();
     let mut per_step_iters: Vec<u32> = Vec::with_capacity(args.steps);
     let mut residuals: Vec<f64> = Vec::with_capacity(args.steps);
+    let mut penetrations: Vec<f64> = Vec::with_capacity(args.steps);
     while timed < args.steps {
         let pilot = &pilots[episodes % pilots.len()];
         sim.reset(rng.random_range(0.0..std::f64::consts::TAU), 0.0);
@@ -140,6 +141,7 @@ fn bench_sim(args: SimArgs) -> anyhow::Result<ExitCode> {
             iters += o.stats.iterations as u64;
             per_step_iters.push(o.stats.iterations);
             residuals.push(o.stats.residual_n);
+            penetrations.push(o.stats.penetration_mm);
             facts += o.stats.factorizations as u64;
             rejected += o.stats.rejected_substeps as u64;
             timings.accumulate(&o.stats.timings);
@@ -163,6 +165,15 @@ fn bench_sim(args: SimArgs) -> anyhow::Result<ExitCode> {
     // end of each step
     residuals.sort_unstable_by(f64::total_cmp);
     let res_pct = |q: f64| residuals[((residuals.len() - 1) as f64 * q).round() as usize];
+    // steps the env reports as unconverged (residual above env's 20 mN mark)
+    let unconverged = residuals
+        .iter()
+        .filter(|&&r| r > env::UNCONVERGED_RESIDUAL_N)
+        .count();
+    // deepest penetration of the rod surface into the wall in any substep of a step
+    penetrations.sort_unstable_by(f64::total_cmp);
+    let pen_pct =
+        |q: f64| penetrations[((penetrations.len() - 1) as f64 * q).round() as usize];
     let sps = timed as f64 / wall_s;
     // per core: steps per second of this thread's own CPU time (the same as `sps` on an
     // idle machine; higher where other processes share the core)
@@ -194,6 +205,10 @@ fn bench_sim(args: SimArgs) -> anyhow::Result<ExitCode> {
         "end_of_step_residual_n_p50": res_pct(0.5),
         "end_of_step_residual_n_p90": res_pct(0.9),
         "end_of_step_residual_n_max": res_pct(1.0),
+        "share_of_steps_unconverged": unconverged as f64 / timed as f64,
+        "penetration_mm_p50": pen_pct(0.5),
+        "penetration_mm_p90": pen_pct(0.9),
+        "penetration_mm_max": pen_pct(1.0),
         "stage_us_per_step": {
             "insertion": per_step_us(timings.insertion_s),
             "wall_queries": per_step_us(timings.wall_queries_s),

@@ -550,16 +550,19 @@ impl Sim {
                 self.rod.update_frames();
             }
             let mut more = iters < max_iters;
-            let mut asm = self.solver.assemble(&self.rod, lumen, &p, more);
+            // the matrix is assembled whenever an iteration may follow: during the settle
+            // iterations too, whose use is decided from this assembly's residual (the
+            // gradient is the same with or without the matrix, so assembling once with it
+            // costs less than assembling the gradient, then both again)
+            let settling = iters < max_iters + settle_iters;
+            let asm = self.solver.assemble(&self.rod, lumen, &p, more || settling);
             if !more
-                && iters < max_iters + settle_iters
+                && settling
                 && asm.residual_n > p.solver.settle_residual_n
                 && asm.residual_n.is_finite()
             {
                 // far from equilibrium after the regular iterations: settle a little more
-                // (assembled again, now with the matrix)
                 more = true;
-                asm = self.solver.assemble(&self.rod, lumen, &p, true);
             }
             watch.lap(&mut t.assembly_s);
             if !asm.residual_n.is_finite() || !asm.penetration_mm.is_finite() {
