@@ -172,8 +172,7 @@ fn bench_sim(args: SimArgs) -> anyhow::Result<ExitCode> {
         .count();
     // deepest penetration of the rod surface into the wall in any substep of a step
     penetrations.sort_unstable_by(f64::total_cmp);
-    let pen_pct =
-        |q: f64| penetrations[((penetrations.len() - 1) as f64 * q).round() as usize];
+    let pen_pct = |q: f64| penetrations[((penetrations.len() - 1) as f64 * q).round() as usize];
     let sps = timed as f64 / wall_s;
     // per core: steps per second of this thread's own CPU time (the same as `sps` on an
     // idle machine; higher where other processes share the core)

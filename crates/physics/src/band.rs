@@ -23,9 +23,6 @@ pub(crate) struct Band {
     rows: Vec<[f64; W]>,
     /// Scratch for the solve: 8 leading zeros then the vector.
     pad: Vec<f64>,
-    /// The forward substitution's result y (L·y = b) of the latest solve, laid out as
-    /// `pad` (8 leading zeros): [`Band::solve_factored_from`] reuses its leading rows.
-    fwd: Vec<f64>,
 }
 
 impl Band {
@@ -184,31 +181,14 @@ impl Band {
     }
 
     /// Solve L·Lᵀ·x = b in place (after [`Band::factor_modified`]).
-    #[cfg(test)]
     pub fn solve_factored(&mut self, b: &mut [f64]) {
-        self.solve_factored_from(b, 0);
-    }
-
-    /// As [`Band::solve_factored`], reusing the forward substitution of the previous solve
-    /// for rows `..from`: valid when rows `..from` of both the factor and `b` are those of
-    /// the previous solve (as after [`Band::factor_modified_from`] with the same `from` and
-    /// a right-hand side that changed only from row `from` on). Forward row r depends only
-    /// on rows ≤ r of L and b, so the result is the same, bit for bit, as a full solve.
-    pub fn solve_factored_from(&mut self, b: &mut [f64], from: usize) {
         let n = self.n;
-        let from = if self.fwd.len() == n + HALF_BAND {
-            from.min(n)
-        } else {
-            0
-        };
-        self.fwd.resize(n + HALF_BAND, 0.0);
-        if from == 0 {
-            self.fwd[..HALF_BAND].fill(0.0);
-        }
-        let y = &mut self.fwd;
+        self.pad.clear();
+        self.pad.resize(n + HALF_BAND, 0.0);
+        let y = &mut self.pad;
         // forward: L y = b (y[r + 8] holds y_r)
         // (fixed-size windows of y: no bounds checks in the inner loops)
-        for (r, row) in self.rows[..n].iter().enumerate().skip(from) {
+        for (r, row) in self.rows[..n].iter().enumerate() {
             let win: &mut [f64; W] = (&mut y[r..r + W]).try_into().expect("9 entries");
             let mut s = b[r];
             for t in 0..HALF_BAND {
@@ -216,10 +196,7 @@ impl Band {
             }
             win[HALF_BAND] = s * row[HALF_BAND];
         }
-        // backward: Lᵀ x = y (on a copy: the forward result is kept for the next solve)
-        self.pad.clear();
-        self.pad.extend_from_slice(&self.fwd);
-        let y = &mut self.pad;
+        // backward: Lᵀ x = y
         for (r, row) in self.rows[..n].iter().enumerate().rev() {
             let win: &mut [f64; W] = (&mut y[r..r + W]).try_into().expect("9 entries");
             let xr = win[HALF_BAND] * row[HALF_BAND];
@@ -316,23 +293,8 @@ mod tests {
         let mut full = Band::default();
         full.copy_from(&changed);
         full.factor_modified(1e-12, 1e-300, 1.0);
-        // the old solve (its forward substitution is kept), then the right-hand side
-        // changed from row 21 on, as a new pin's force changes it
-        let b: Vec<f64> = (0..n).map(|i| (i as f64 * 0.61).cos()).collect();
-        let mut x_old = b.clone();
-        old.solve_factored(&mut x_old);
         old.copy_rows_from(&changed, 21);
         old.factor_modified_from(21, 1e-12, 1e-300, 1.0);
         assert_eq!(old.rows, full.rows);
-        let mut b2 = b.clone();
-        for v in &mut b2[21..24] {
-            *v -= 0.3;
-        }
-        let mut x_partial = b2.clone();
-        old.solve_factored_from(&mut x_partial, 21);
-        let mut x_full = b2.clone();
-        full.solve_factored(&mut x_full);
-        assert_eq!(x_partial, x_full);
-        assert_ne!(x_partial, x_old);
     }
 }

@@ -443,9 +443,7 @@ impl Solver {
         } else {
             a.factor_modified_from(from_row, 1e-12, 1e-300, 1.0);
         }
-        // the right-hand side changed only where the matrix did (pinned rows ≥ `from_row`),
-        // so the forward substitution above it is the last solve's
-        a.solve_factored_from(&mut self.rhs, from_row);
+        a.solve_factored(&mut self.rhs);
         self.factor = a;
         let mut max_d: f64 = 0.0;
         for b in 0..n {
