@@ -20,6 +20,7 @@ mod experiment_fig;
 mod irl;
 mod report;
 mod run_lock;
+mod serve;
 mod simulate;
 mod toy;
 mod train;
@@ -61,6 +62,9 @@ enum Command {
     /// Benchmarks (figures for BENCHMARKS.md).
     #[command(subcommand)]
     Bench(BenchCmd),
+    /// The browser viewer: watch controllers live, replay episodes, drive both devices by
+    /// keyboard and record demonstrations (docs/viewer.md).
+    Serve(serve::Args),
 }
 
 /// `endonav bench ...`: the simulator's benchmarks (bench.rs) and the learner's (bench_learn.rs).
@@ -86,6 +90,7 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Experiment(cmd) => experiment::run(cmd),
         Command::Demo(cmd) => demo::run(cmd),
         Command::Irl(cmd) => irl::run(cmd),
+        Command::Serve(args) => serve::run(args),
         Command::Bench(BenchCmd::Sim(cmd)) => bench::run(cmd),
         Command::Bench(BenchCmd::Learn(args)) => bench_learn::run_learn(args),
         Command::Bench(BenchCmd::Train(args)) => bench_learn::run_train(args),

@@ -129,7 +129,7 @@ pub use projection::ProjectionParams;
 pub use reward::{
     reward, RewardInputs, RewardKind, RewardModel, RewardTerms, DEFAULT_FORCE_THRESHOLD_N,
 };
-pub use rollout::{run_episode, EpisodeLog, CONTROLLER_SEED_STREAM};
+pub use rollout::{demo_step, run_episode, EpisodeLog, CONTROLLER_SEED_STREAM};
 pub use sim::{
     Device, DeviceCommand, DeviceStart, DeviceState, DeviceVelocity, SimFailure, SimSnapshot,
     Simulator, UNCONVERGED_RESIDUAL_N,

@@ -41,21 +41,38 @@ impl EpisodeLog {
     }
 }
 
-fn record<S: Simulator>(
+/// The demonstration record of `env`'s current state: after `out`, the outcome of the step
+/// with `action`, or the reset state when both are `None`. What [`run_episode`] records
+/// each step, public so that front ends stepping an episode themselves (the viewer's
+/// keyboard tele-operation) write the same records. Errors when no episode is running.
+pub fn demo_step<S: Simulator>(
     env: &Env<S>,
     action: Option<[f64; 4]>,
     out: Option<&StepOutcome>,
-) -> DemoStep {
-    let snap = env.snapshot().expect("an episode is running");
-    let tr = env.tracking().expect("an episode is running");
-    let info = env.reset_info().expect("an episode is running");
-    DemoStep {
+) -> Result<DemoStep> {
+    let (Some(snap), Some(tr), Some(info), Some(obs), Some(path_length_mm)) = (
+        env.snapshot(),
+        env.tracking(),
+        env.reset_info(),
+        env.last_observation(),
+        env.path_length_mm(),
+    ) else {
+        return Err(EnvError::NotReset);
+    };
+    let wrong_branch = match out {
+        Some(o) => o.info.wrong_branch,
+        None => {
+            let (Some(course), Some(cd)) = (env.course(), env.case_data()) else {
+                return Err(EnvError::NotReset);
+            };
+            let loc = cd.centerlines.nearest(snap.guidewire_tip_mm());
+            course.in_wrong_branch(&loc, env.params().wrong_branch_margin_mm)
+        }
+    };
+    Ok(DemoStep {
         t: env.steps(),
         action: action.map(|a| a.map(|x| x.clamp(-1.0, 1.0))),
-        obs: env
-            .last_observation()
-            .expect("an episode is running")
-            .to_vec(),
+        obs: obs.to_vec(),
         catheter_mm: snap.catheter.tracking_mm,
         guidewire_mm: snap.guidewire.tracking_mm,
         catheter_2d_mm: tr.catheter_mm,
@@ -68,20 +85,12 @@ fn record<S: Simulator>(
         ),
         tip_force_max_n: snap.tip_force_max_n,
         residual_n: Some(snap.residual_n),
-        path_length_mm: env.path_length_mm().expect("an episode is running"),
-        wrong_branch: Some(out.map_or_else(
-            || {
-                let (course, cd) = (env.course(), env.case_data());
-                let (course, cd) = (course.expect("running"), cd.expect("running"));
-                let loc = cd.centerlines.nearest(snap.guidewire_tip_mm());
-                course.in_wrong_branch(&loc, env.params().wrong_branch_margin_mm)
-            },
-            |o| o.info.wrong_branch,
-        )),
+        path_length_mm,
+        wrong_branch: Some(wrong_branch),
         reward: out.map(|o| o.info.reward_terms),
         terminated: out.is_some_and(|o| o.terminated),
         truncated: out.is_some_and(|o| o.truncated),
-    }
+    })
 }
 
 /// The stream a controller's seed is derived from: an episode of seed `s` resets its
@@ -102,14 +111,14 @@ pub fn run_episode<S: Simulator>(
         None => env.reset(Some(seed))?,
     };
     controller.reset(derive_seed(seed, CONTROLLER_SEED_STREAM));
-    let mut steps = vec![record(env, None, None)];
+    let mut steps = vec![demo_step(env, None, None)?];
     loop {
         let action = {
             let input = env.controller_input().ok_or(EnvError::NotReset)?;
             controller.act(&input)
         };
         let out = env.step(&action)?;
-        steps.push(record(env, Some(action), Some(&out)));
+        steps.push(demo_step(env, Some(action), Some(&out))?);
         if out.done() {
             break;
         }
