@@ -147,15 +147,13 @@ fn episode_line(
         episode::start_spec(&params, &shared.cases, spec, line.episode, line.seed)?;
     episode::reset_controller(ctrl.as_mut(), line.seed);
     let mut frames = vec![live.frame(None, None)];
-    let mut sim_error = None;
-    loop {
+    let sim_error = loop {
         let (a, out) = live.step(Some(ctrl.as_mut()), None)?;
         frames.push(live.frame(Some(a), Some(&out)));
         if out.done() {
-            sim_error = out.info.sim_error.clone();
-            break;
+            break out.info.sim_error.clone();
         }
-    }
+    };
     let metrics = live
         .env
         .episode_metrics()

@@ -6,8 +6,9 @@
 //! stats` calls) reads, and that recording replays with play/scrub.
 //!
 //! Needs Chromium (Debian: `apt-get install chromium`; `.ci/run` installs it). Without one
-//! this test fails, unless `ENDONAV_SKIP_BROWSER=1` opts out explicitly. A screenshot of
-//! the page is written to `target/tmp/viewer.png` (docs/viewer.png is a copy of one).
+//! this test fails, unless `ENDONAV_SKIP_BROWSER=1` opts out explicitly. Screenshots of
+//! the page are written to `target/tmp/viewer.png` (watching; docs/viewer.png is a copy of
+//! one) and `target/tmp/viewer-replay.png`.
 
 mod support;
 
@@ -106,37 +107,65 @@ async fn the_page_watches_teleoperates_records_and_replays() {
     let last = &st["last"];
     assert!(last["guidewire_mm"].as_array().is_some_and(|a| a.len() >= 6), "{st}");
 
-    // As fast as the simulator runs (a new episode so that it lasts).
-    page.eval("document.getElementById('speed').value = 'max'; document.getElementById('episode').value = 1; true")
+    // A screenshot of the page while it watches the expert (docs/viewer.png is one).
+    let out = Path::new(env!("CARGO_TARGET_TMPDIR"));
+    let shot = page.screenshot().await.unwrap();
+    std::fs::write(out.join("viewer.png"), &shot).unwrap();
+
+    // As fast as the simulator runs: episodes 1, 2, … back to back for at least 5 s.
+    page.eval("document.getElementById('speed').value = 'max'; true")
         .await
         .unwrap();
-    page.click("watch-start").await.unwrap();
-    page.wait_for("endonav.state().running && endonav.state().episode.episode === 1", Duration::from_secs(30))
+    page.click("stop").await.unwrap();
+    page.wait_for("!endonav.state().running", Duration::from_secs(10))
         .await
         .unwrap();
     page.eval("endonav.resetStats(), true").await.unwrap();
     let fast_t0 = Instant::now();
-    page.wait_for(
-        "!endonav.state().running || endonav.stats().elapsed_ms > 4000",
-        Duration::from_secs(60),
-    )
-    .await
-    .unwrap();
+    let mut k = 1usize;
+    while fast_t0.elapsed() < Duration::from_secs(5) {
+        page.eval(&format!("document.getElementById('episode').value = {k}; true"))
+            .await
+            .unwrap();
+        page.click("watch-start").await.unwrap();
+        page.wait_for(
+            &format!("!!endonav.state().episode && endonav.state().episode.episode === {k} && !endonav.state().running"),
+            Duration::from_secs(120),
+        )
+        .await
+        .unwrap();
+        k += 1;
+    }
     let s2 = page.eval("endonav.stats()").await.unwrap();
     let secs2 = s2["elapsed_ms"].as_f64().unwrap() / 1000.0;
     let fps2 = s2["draws"].as_f64().unwrap() / secs2;
     let states2 = s2["statesRx"].as_f64().unwrap() / secs2;
+    // The same episodes without server or page: the simulator's own rate on this machine
+    // now, the ceiling of fast mode.
+    let params = task(200);
+    let cases = std::sync::Arc::new(env::CaseSet::load(&params.cases).unwrap());
+    let mut e = env::evaluation::make_env(&params, &cases).unwrap();
+    let sim_t0 = Instant::now();
+    let mut sim_states = 0usize;
+    for j in 1..k {
+        let ep = env::evaluation::scheduled_episode(&params, &cases, 0, 0, j).unwrap();
+        let mut c = env::evaluation::make_controller("expert").unwrap();
+        let log = env::run_episode(&mut e, c.as_mut(), Some(ep.spec), ep.seed).unwrap();
+        sim_states += log.steps.len();
+    }
+    let sim_rate = sim_states as f64 / sim_t0.elapsed().as_secs_f64();
     let dt = 1.0 / 7.5;
     let line = format!(
         "viewer frame rate (expert on vasc01, headless Chromium, page {WIDTH}x{HEIGHT}): \
          real time: {fps1:.1} frames/s drawn, {states1:.2} states/s ({:.2}x real time); \
-         fast: {fps2:.1} frames/s drawn, {states2:.1} states/s ({:.1}x real time) over {:.1} s",
+         fast: {fps2:.1} frames/s drawn, {states2:.1} states/s ({:.1}x real time) over {secs2:.1} s \
+         ({} episodes); the simulator alone on the same episodes: {sim_rate:.1} states/s ({:.1}x)",
         states1 * dt,
         states2 * dt,
-        fast_t0.elapsed().as_secs_f64()
+        k - 1,
+        sim_rate * dt
     );
     println!("{line}");
-    let out = Path::new(env!("CARGO_TARGET_TMPDIR"));
     std::fs::write(out.join("viewer-fps.txt"), format!("{line}\n")).unwrap();
     // A floor far below the goal (30 frames/s, 10x): a shared CI machine must not make
     // this flaky; the figures themselves are recorded in BENCHMARKS.md.
@@ -239,7 +268,7 @@ async fn the_page_watches_teleoperates_records_and_replays() {
     assert_eq!(r["idx"], 7, "{r}");
     assert_eq!(r["playing"], false, "{r}");
     let shot = page.screenshot().await.unwrap();
-    std::fs::write(out.join("viewer.png"), &shot).unwrap();
+    std::fs::write(out.join("viewer-replay.png"), &shot).unwrap();
     let errors = browser.page_errors();
     assert!(errors.is_empty(), "the page reported errors: {errors:?}");
     srv.stop();
