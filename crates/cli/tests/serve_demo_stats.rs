@@ -66,8 +66,11 @@ fn a_keyboard_episode_recorded_by_serve_is_read_by_demo_stats() {
         .unwrap();
     let mut child = Killed(child);
     let stdout = child.0.stdout.take().unwrap();
+    let mut reader = BufReader::new(stdout);
     let mut line = String::new();
-    BufReader::new(stdout).read_line(&mut line).unwrap();
+    reader.read_line(&mut line).unwrap();
+    // Keep reading what the server prints (a closed pipe would end it with SIGPIPE).
+    std::thread::spawn(move || std::io::copy(&mut reader, &mut std::io::sink()));
     let url = line
         .split_whitespace()
         .find(|w| w.starts_with("http://127.0.0.1:"))
@@ -79,8 +82,14 @@ fn a_keyboard_episode_recorded_by_serve_is_read_by_demo_stats() {
         s.set_read_timeout(Some(Duration::from_secs(60))).unwrap();
     }
     let welcome = expect(&mut ws, "welcome");
-    assert!(welcome["task_toml"].as_str().unwrap().contains("max_steps = 8"));
-    send(&mut ws, serde_json::json!({"type": "pause", "paused": true}));
+    assert!(welcome["task_toml"]
+        .as_str()
+        .unwrap()
+        .contains("max_steps = 8"));
+    send(
+        &mut ws,
+        serde_json::json!({"type": "pause", "paused": true}),
+    );
     expect(&mut ws, "status");
     send(
         &mut ws,
@@ -112,7 +121,10 @@ fn a_keyboard_episode_recorded_by_serve_is_read_by_demo_stats() {
         String::from_utf8_lossy(&out.stderr)
     );
     assert!(text.starts_with("1 episodes"), "{text}");
-    assert!(text.contains("vasc01") && text.contains("8 steps"), "{text}");
+    assert!(
+        text.contains("vasc01") && text.contains("8 steps"),
+        "{text}"
+    );
 
     // Beyond loopback only with the explicit flag.
     let out = Command::new(env!("CARGO_BIN_EXE_endonav"))

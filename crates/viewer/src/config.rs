@@ -119,7 +119,11 @@ impl ViewerConfig {
         if self.initial_case >= self.cases.len() {
             return Err(ViewerError::Config {
                 name: "initial_case",
-                message: format!("{} is beyond the {} cases", self.initial_case, self.cases.len()),
+                message: format!(
+                    "{} is beyond the {} cases",
+                    self.initial_case,
+                    self.cases.len()
+                ),
             });
         }
         let l = &self.limits;

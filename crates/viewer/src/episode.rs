@@ -11,8 +11,8 @@ use std::sync::Arc;
 
 use env::evaluation::{make_controller, make_env, scheduled_episode};
 use env::{
-    derive_seed, Action, CaseSet, Controller, Env, EnvParams, EpisodeMetrics, EpisodeSpec, PhysicsSim,
-    ResetInfo, StepOutcome, TruncationReason, CONTROLLER_SEED_STREAM,
+    derive_seed, Action, CaseSet, Controller, Env, EnvParams, EpisodeMetrics, EpisodeSpec,
+    PhysicsSim, ResetInfo, StepOutcome, TruncationReason, CONTROLLER_SEED_STREAM,
 };
 
 use crate::error::{Result, ViewerError};
@@ -31,11 +31,7 @@ pub(crate) struct Live {
 
 /// The episode `pick` names under `params`: the schedule's, with the side or target
 /// replaced when asked.
-pub(crate) fn start(
-    params: &EnvParams,
-    cases: &Arc<CaseSet>,
-    pick: &EpisodePick,
-) -> Result<Live> {
+pub(crate) fn start(params: &EnvParams, cases: &Arc<CaseSet>, pick: &EpisodePick) -> Result<Live> {
     if pick.case >= cases.len() {
         return Err(ViewerError::request(format!(
             "case {} does not exist (there are {})",
@@ -94,21 +90,21 @@ pub(crate) fn controller(
     checkpoint: Option<&str>,
 ) -> Result<(Box<dyn Controller>, String, Option<EnvParams>)> {
     Ok(if name == "policy" || name == "sac" {
-            let rel = checkpoint.ok_or_else(|| {
-                ViewerError::request(
-                    "a policy needs its checkpoint folder (`checkpoint`, relative to the runs folder)",
-                )
-            })?;
-            let p = shared.policy(rel)?;
-            (
-                Box::new(agent::PolicyController::new(p.snapshot.clone(), "policy")?)
-                    as Box<dyn Controller>,
-                format!("policy:{rel}"),
-                Some(p.params.clone()),
+        let rel = checkpoint.ok_or_else(|| {
+            ViewerError::request(
+                "a policy needs its checkpoint folder (`checkpoint`, relative to the runs folder)",
             )
-        } else {
-            (make_controller(name)?, name.to_string(), None)
-        })
+        })?;
+        let p = shared.policy(rel)?;
+        (
+            Box::new(agent::PolicyController::new(p.snapshot.clone(), "policy")?)
+                as Box<dyn Controller>,
+            format!("policy:{rel}"),
+            Some(p.params.clone()),
+        )
+    } else {
+        (make_controller(name)?, name.to_string(), None)
+    })
 }
 
 /// Reset `c` for the episode of seed `seed` exactly as `env::run_episode` does, so that a

@@ -162,14 +162,7 @@ fn rel_string(base: &Path, p: &Path) -> Option<String> {
     }
 }
 
-fn walk(
-    root: Root,
-    base: &Path,
-    dir: &Path,
-    depth: usize,
-    visited: &mut usize,
-    out: &mut Listing,
-) {
+fn walk(root: Root, base: &Path, dir: &Path, depth: usize, visited: &mut usize, out: &mut Listing) {
     let Ok(rd) = fs::read_dir(dir) else { return };
     let mut entries: Vec<PathBuf> = rd.filter_map(|e| e.ok().map(|e| e.path())).collect();
     entries.sort();
@@ -243,7 +236,11 @@ fn episode_file_lines(path: &Path) -> Option<usize> {
     let mut lines = BufReader::new(f).lines();
     let first = lines.next()?.ok()?;
     serde_json::from_str::<EpisodeLine>(&first).ok()?;
-    Some(1 + lines.filter(|l| l.as_ref().is_ok_and(|l| !l.trim().is_empty())).count())
+    Some(
+        1 + lines
+            .filter(|l| l.as_ref().is_ok_and(|l| !l.trim().is_empty()))
+            .count(),
+    )
 }
 
 #[cfg(test)]

@@ -404,8 +404,10 @@ mod tests {
 
     #[test]
     fn client_messages_parse_and_typos_are_refused() {
-        let m = parse_client(r#"{"type":"watch","pick":{"case":2},"controller":"expert","speed":null}"#)
-            .unwrap();
+        let m = parse_client(
+            r#"{"type":"watch","pick":{"case":2},"controller":"expert","speed":null}"#,
+        )
+        .unwrap();
         assert_eq!(
             m,
             ClientMsg::Watch {
@@ -420,8 +422,7 @@ mod tests {
         );
         let m = parse_client(r#"{"type":"watch","pick":{"case":0},"controller":"push"}"#).unwrap();
         assert!(matches!(m, ClientMsg::Watch { speed: Some(s), .. } if s == 1.0));
-        let m = parse_client(r#"{"type":"keys","held":["wire_push","cath_rotate_neg"]}"#)
-            .unwrap();
+        let m = parse_client(r#"{"type":"keys","held":["wire_push","cath_rotate_neg"]}"#).unwrap();
         assert_eq!(
             m,
             ClientMsg::Keys {

@@ -63,7 +63,9 @@ fn demonstration(
     let d = read_demonstrations(dir)?;
     let n = d.episodes.len();
     let ep = d.episodes.get(k).ok_or_else(|| {
-        ViewerError::request(format!("{rel} holds {n} episodes; episode {k} does not exist"))
+        ViewerError::request(format!(
+            "{rel} holds {n} episodes; episode {k} does not exist"
+        ))
     })?;
     let case = find_case(&shared.cases, &ep.meta.case, &d.manifest.env.cases)?;
     let dt = d.manifest.env.dt_s();
@@ -132,7 +134,11 @@ fn episode_line(
     checkpoint: Option<&str>,
 ) -> Result<(usize, ServerMsg)> {
     let (line, n) = files::read_episode_line(file, k)?;
-    let case = find_case(&shared.cases, &line.case, std::slice::from_ref(&line.source))?;
+    let case = find_case(
+        &shared.cases,
+        &line.case,
+        std::slice::from_ref(&line.source),
+    )?;
     let (mut ctrl, label, params) = episode::controller(shared, &line.controller, checkpoint)
         .map_err(|e| {
             ViewerError::request(format!(

@@ -116,7 +116,10 @@ mod tests {
             .unwrap();
         let mut rgb = vec![0; dec.output_buffer_size().unwrap()];
         let frame = dec.next_frame(&mut rgb).unwrap();
-        assert_eq!((frame.width, frame.height), (s.info.width_px, s.info.height_px));
+        assert_eq!(
+            (frame.width, frame.height),
+            (s.info.width_px, s.info.height_px)
+        );
         assert_eq!(frame.color_type, png::ColorType::Rgb);
         let pixel = |x: u32, y: u32| {
             let i = 3 * (y * frame.width + x) as usize;
@@ -133,7 +136,12 @@ mod tests {
                 let x = cx + (d(q, p.right) - p.center_mm[0]) * p.px_per_mm;
                 let y = cy - (d(q, p.up) - p.center_mm[1]) * p.px_per_mm;
                 let px = pixel(x as u32, y as u32);
-                assert!(px.iter().all(|&c| c < 235), "{} {:?}: {px:?}", p.name, side.side);
+                assert!(
+                    px.iter().all(|&c| c < 235),
+                    "{} {:?}: {px:?}",
+                    p.name,
+                    side.side
+                );
             }
             assert_eq!(side.targets_mm.len(), anatomy::TARGETS_PER_SIDE);
         }

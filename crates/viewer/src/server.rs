@@ -312,7 +312,10 @@ async fn client(socket: WebSocket, sh: Arc<Shared>) {
         sh.clients.fetch_sub(1, Ordering::SeqCst);
         let m = ServerMsg::error(
             "busy",
-            format!("the server serves {} pages at most; close one", limits.max_clients),
+            format!(
+                "the server serves {} pages at most; close one",
+                limits.max_clients
+            ),
         );
         let _ = sink.send(Message::Text(m.to_json().into())).await;
         let _ = sink
@@ -388,7 +391,7 @@ async fn client(socket: WebSocket, sh: Arc<Shared>) {
                 "binary frames are not part of the protocol: send JSON text",
             )),
             Ok(Message::Close(_)) => break,
-            Ok(_) => None, // ping/pong: answered by the transport
+            Ok(_) => None,   // ping/pong: answered by the transport
             Err(_) => break, // transport error (e.g. beyond the transport size limit)
         };
         if let Some(r) = reply {

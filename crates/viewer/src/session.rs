@@ -289,7 +289,12 @@ impl Session {
         Ok(())
     }
 
-    fn start_teleop(&mut self, pick: &EpisodePick, record: bool, keep_failures: bool) -> Result<()> {
+    fn start_teleop(
+        &mut self,
+        pick: &EpisodePick,
+        record: bool,
+        keep_failures: bool,
+    ) -> Result<()> {
         let live = episode::start(&self.shared.task, &self.shared.cases, pick)?;
         let first = demo_step(&live.env, None, None)?;
         self.begin(

@@ -60,7 +60,12 @@ impl Shared {
 
     /// The scene of case `index`, rendered on first use.
     pub fn scene(&self, index: usize) -> Result<Arc<Scene>> {
-        if let Some(s) = self.scenes.lock().unwrap_or_else(|p| p.into_inner()).get(&index) {
+        if let Some(s) = self
+            .scenes
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .get(&index)
+        {
             return Ok(s.clone());
         }
         let cd = self

@@ -104,7 +104,11 @@ impl Teleop {
         Teleop {
             held_steps: [None; 8],
             tapped: [false; 8],
-            ramp_s: if ramp_s.is_finite() { ramp_s.max(1e-3) } else { DEFAULT_RAMP_S },
+            ramp_s: if ramp_s.is_finite() {
+                ramp_s.max(1e-3)
+            } else {
+                DEFAULT_RAMP_S
+            },
         }
     }
 
@@ -191,7 +195,12 @@ mod tests {
     #[test]
     fn opposite_keys_cancel_and_axes_are_independent() {
         let mut t = Teleop::new(0.5);
-        t.set_held(&[Key::CathPush, Key::CathPull, Key::WireRotateNeg, Key::CathRotatePos]);
+        t.set_held(&[
+            Key::CathPush,
+            Key::CathPull,
+            Key::WireRotateNeg,
+            Key::CathRotatePos,
+        ]);
         let a = t.step(DT);
         assert_eq!(a[CATHETER_TRANSLATION], 0.0);
         assert!((a[GUIDEWIRE_ROTATION] + DT / 0.5).abs() < 1e-12);

@@ -78,24 +78,35 @@ async fn the_page_watches_teleoperates_records_and_replays() {
     let srv = viewer::start(cfg).unwrap();
     let page = open_page(&browser, &srv).await;
     // Wait for the first draw of the lumen picture.
-    page.wait_for("endonav.stats().draws > 0 || endonav.state().scene.loaded", Duration::from_secs(10))
-        .await
-        .unwrap();
+    page.wait_for(
+        "endonav.stats().draws > 0 || endonav.state().scene.loaded",
+        Duration::from_secs(10),
+    )
+    .await
+    .unwrap();
     tokio::time::sleep(Duration::from_millis(300)).await;
     let probe = page.eval(LUMEN_PROBE).await.unwrap();
     println!("lumen probe: {probe}");
     let dark = probe["dark"].as_f64().unwrap();
     assert!(dark > 0.01, "the panels are (nearly) blank: {probe}");
     for m in probe["insertion_max_channel"].as_array().unwrap() {
-        assert!(m.as_f64().unwrap() < 235.0, "an insertion point is not on a vessel: {probe}");
+        assert!(
+            m.as_f64().unwrap() < 235.0,
+            "an insertion point is not on a vessel: {probe}"
+        );
     }
 
     // Watch the expert at real time.
-    page.eval("document.getElementById('speed').value = '1'; true").await.unwrap();
-    page.click("watch-start").await.unwrap();
-    page.wait_for("endonav.state().running && endonav.state().frames > 2", Duration::from_secs(30))
+    page.eval("document.getElementById('speed').value = '1'; true")
         .await
         .unwrap();
+    page.click("watch-start").await.unwrap();
+    page.wait_for(
+        "endonav.state().running && endonav.state().frames > 2",
+        Duration::from_secs(30),
+    )
+    .await
+    .unwrap();
     page.eval("endonav.resetStats(), true").await.unwrap();
     tokio::time::sleep(Duration::from_secs(4)).await;
     let s1 = page.eval("endonav.stats()").await.unwrap();
@@ -105,7 +116,12 @@ async fn the_page_watches_teleoperates_records_and_replays() {
     let st = state(&page).await;
     assert_eq!(st["episode"]["controller"], "expert", "{st}");
     let last = &st["last"];
-    assert!(last["guidewire_mm"].as_array().is_some_and(|a| a.len() >= 6), "{st}");
+    assert!(
+        last["guidewire_mm"]
+            .as_array()
+            .is_some_and(|a| a.len() >= 6),
+        "{st}"
+    );
 
     // A screenshot of the page while it watches the expert (docs/viewer.png is one).
     let out = Path::new(env!("CARGO_TARGET_TMPDIR"));
@@ -124,9 +140,11 @@ async fn the_page_watches_teleoperates_records_and_replays() {
     let fast_t0 = Instant::now();
     let mut k = 1usize;
     while fast_t0.elapsed() < Duration::from_secs(5) {
-        page.eval(&format!("document.getElementById('episode').value = {k}; true"))
-            .await
-            .unwrap();
+        page.eval(&format!(
+            "document.getElementById('episode').value = {k}; true"
+        ))
+        .await
+        .unwrap();
         page.click("watch-start").await.unwrap();
         page.wait_for(
             &format!("!!endonav.state().episode && endonav.state().episode.episode === {k} && !endonav.state().running"),
@@ -170,8 +188,14 @@ async fn the_page_watches_teleoperates_records_and_replays() {
     // A floor far below the goal (30 frames/s, 10x): a shared CI machine must not make
     // this flaky; the figures themselves are recorded in BENCHMARKS.md.
     assert!(fps1 >= 5.0, "{line}");
-    assert!(states1 * dt > 0.5 && states1 * dt < 1.5, "1x is not real time: {line}");
-    assert!(states2 * dt > 1.5, "fast mode is not faster than real time: {line}");
+    assert!(
+        states1 * dt > 0.5 && states1 * dt < 1.5,
+        "1x is not real time: {line}"
+    );
+    assert!(
+        states2 * dt > 1.5,
+        "fast mode is not faster than real time: {line}"
+    );
     srv.stop();
 
     // ---- tele-operation: holding ↑ advances the wire; the episode is recorded.
@@ -202,26 +226,40 @@ async fn the_page_watches_teleoperates_records_and_replays() {
     )
     .await
     .unwrap();
-    let before = state(&page).await["last"]["inserted_mm"][1].as_f64().unwrap();
-    page.key("ArrowUp", true).await.unwrap();
-    page.wait_for("endonav.state().held.includes('wire_push')", Duration::from_secs(5))
-        .await
+    let before = state(&page).await["last"]["inserted_mm"][1]
+        .as_f64()
         .unwrap();
+    page.key("ArrowUp", true).await.unwrap();
+    page.wait_for(
+        "endonav.state().held.includes('wire_push')",
+        Duration::from_secs(5),
+    )
+    .await
+    .unwrap();
     tokio::time::sleep(Duration::from_millis(1500)).await;
     page.key("ArrowUp", false).await.unwrap();
-    let after = state(&page).await["last"]["inserted_mm"][1].as_f64().unwrap();
+    let after = state(&page).await["last"]["inserted_mm"][1]
+        .as_f64()
+        .unwrap();
     assert!(
         after > before + 2.0,
         "holding ↑ for 1.5 s did not advance the guidewire: {before} → {after} mm"
     );
     // The episode runs to its step limit (30 steps, 4 s) and is recorded.
-    page.wait_for("endonav.state().recorded.length > 0", Duration::from_secs(60))
-        .await
-        .unwrap();
+    page.wait_for(
+        "endonav.state().recorded.length > 0",
+        Duration::from_secs(60),
+    )
+    .await
+    .unwrap();
     let st = state(&page).await;
     let rel = st["recorded"][0].as_str().unwrap().to_string();
     let file = runs.join("keyboard-demos").join(&rel);
-    assert!(file.is_file(), "the recorded file {} is not on disk", file.display());
+    assert!(
+        file.is_file(),
+        "the recorded file {} is not on disk",
+        file.display()
+    );
     let set = file.parent().unwrap().to_path_buf();
     let d = env::read_demonstrations(&set).expect("demo stats reads the recording");
     assert_eq!(d.episodes.len(), 1);

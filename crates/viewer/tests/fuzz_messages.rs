@@ -9,7 +9,7 @@
 //! - `viewer-session`: each mutant sent as a text frame to a live server (episodes of 6
 //!   steps on vasc01; a demonstration set and an episode file in its runs folder, so
 //!   replays open real files). The property is the issue's: whatever arrives, the server
-//!   answers a following `list` on the same connection (it keeps serving), and errors come
+//!   answers a following message on the same connection (it keeps serving), and errors come
 //!   back as `error` frames. A connection the server dropped is a failure.
 //!
 //! `ENDONAV_FUZZ_CASES=N` runs N cases per target (scripts/fuzz.sh).
@@ -21,7 +21,7 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use env::{evaluation::make_env, run_episode, CaseSet, DemoWriter, PushOnly};
-use fuzzkit::{run, Target};
+use fuzzkit::run;
 use tungstenite::{stream::MaybeTlsStream, Message, WebSocket};
 
 #[global_allocator]
@@ -42,7 +42,7 @@ fn seeds() -> Vec<Vec<u8>> {
         r#"{"type":"teleop","pick":{"case":0,"side":"right","target":0},"keep_failures":true,"record":false}"#,
         r#"{"type":"replay","root":"runs","path":"demos","episode":0}"#,
         r#"{"type":"replay","root":"runs","path":"eval/push.jsonl","episode":1,"checkpoint":"x"}"#,
-        r#"{"type":"replay","root":"record","path":"none","episode":0}"#,
+        r#"{"type":"replay","root":"record","path":"set","episode":0}"#,
         r#"{"type":"pause","paused":true}"#,
         r#"{"type":"pause","paused":false}"#,
         r#"{"type":"step"}"#,
@@ -53,8 +53,29 @@ fn seeds() -> Vec<Vec<u8>> {
         r#"{"type":"list"}"#,
     ]
     .iter()
-    .map(|s| s.as_bytes().to_vec())
+    .flat_map(|s| {
+        // Each as the page sends it (one line) and pretty-printed (one field a line, so that
+        // the line operators drop, repeat and swap fields).
+        let v: serde_json::Value = serde_json::from_str(s).expect("seed JSON");
+        [
+            s.as_bytes().to_vec(),
+            serde_json::to_string_pretty(&v).unwrap().into_bytes(),
+        ]
+    })
     .collect()
+}
+
+/// The seeds a live server accepts in any state (not `step`, which needs a paused episode,
+/// nor a policy, which needs a trained checkpoint), pretty-printed only: the line operators
+/// then drop, repeat and swap whole fields, so more mutants reach the session's logic.
+fn session_seeds() -> Vec<Vec<u8>> {
+    seeds()
+        .into_iter()
+        .filter(|s| {
+            let t = String::from_utf8_lossy(s);
+            t.contains('\n') && !t.contains("\"step\"") && !t.contains("policy")
+        })
+        .collect()
 }
 
 #[test]
@@ -66,13 +87,7 @@ fn client_messages_survive_mutation_in_the_parser() {
             "seed {text} must be valid"
         );
     }
-    let t = SUITE.target(
-        "viewer-message",
-        seeds(),
-        1000,
-        "",
-        Duration::from_secs(5),
-    );
+    let t = SUITE.target("viewer-message", seeds(), 1000, "", Duration::from_secs(5));
     let r = run(
         &t,
         |b| {
@@ -103,24 +118,29 @@ fn next_json(ws: &mut Conn) -> Result<serde_json::Value, String> {
     loop {
         match ws.read() {
             Ok(Message::Text(t)) => {
-                return serde_json::from_str(t.as_str()).map_err(|e| format!("server sent non-JSON: {e}"))
+                return serde_json::from_str(t.as_str())
+                    .map_err(|e| format!("server sent non-JSON: {e}"))
             }
-            Ok(Message::Close(c)) => return Err(format!("the server closed the connection: {c:?}")),
+            Ok(Message::Close(c)) => {
+                return Err(format!("the server closed the connection: {c:?}"))
+            }
             Ok(_) => continue,
             Err(e) => return Err(format!("the connection failed: {e}")),
         }
     }
 }
 
-/// A runs folder with a demonstration set (`demos`) and an episode file
-/// (`eval/push.jsonl`), as the seeds name them.
+/// A runs folder with a demonstration set (`demos`), an episode file (`eval/push.jsonl`)
+/// and a set in the record folder (`keyboard-demos/set`), as the seeds name them.
 fn runs_folder(params: &env::EnvParams) -> std::path::PathBuf {
     let runs = support::temp_dir("fuzz-session");
     let cases = Arc::new(CaseSet::load(&params.cases).unwrap());
     let mut e = make_env(params, &cases).unwrap();
-    let mut w = DemoWriter::create(runs.join("demos"), e.params()).unwrap();
     let log = run_episode(&mut e, &mut PushOnly::default(), None, 1).unwrap();
-    w.write_episode(log.meta(), &log.steps).unwrap();
+    for set in ["demos", "keyboard-demos/set"] {
+        let mut w = DemoWriter::create(runs.join(set), e.params()).unwrap();
+        w.write_episode(log.meta(), &log.steps).unwrap();
+    }
     let make = || env::evaluation::make_controller("push");
     let evals = env::evaluation::run_schedule(&make, params, &cases, 2, 0, false).unwrap();
     let mut text = String::new();
@@ -152,11 +172,12 @@ fn client_messages_survive_mutation_on_a_live_server() {
     let addr = srv.addr();
     let conn: Arc<Mutex<Option<Conn>>> = Arc::new(Mutex::new(None));
     let answered_errors = Arc::new(std::sync::atomic::AtomicUsize::new(0));
-    let (c2, e2) = (conn.clone(), answered_errors.clone());
+    let sentinels = Arc::new(std::sync::atomic::AtomicU64::new(0));
+    let (c2, e2, c3) = (conn.clone(), answered_errors.clone(), sentinels.clone());
     let t = SUITE.target(
         "viewer-session",
-        seeds(),
-        300,
+        session_seeds(),
+        400,
         "",
         Duration::from_secs(30),
     );
@@ -167,18 +188,22 @@ fn client_messages_survive_mutation_on_a_live_server() {
             let mut guard = c2.lock().unwrap_or_else(|p| p.into_inner());
             let ws = guard.get_or_insert_with(|| connect(addr));
             let text = String::from_utf8_lossy(b).into_owned();
+            // The sentinel: a `speed` message with a factor unique to this case, answered by
+            // a `status` echoing it; everything before that answer is this mutant's.
+            let n = c3.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            let factor = 500.0 + n as f64 / 1024.0;
+            let sentinel = format!(r#"{{"type":"speed","factor":{factor}}}"#);
             let sent = ws
                 .send(Message::Text(text.into()))
-                .and_then(|_| ws.send(Message::Text(r#"{"type":"list"}"#.into())));
+                .and_then(|_| ws.send(Message::Text(sentinel.into())));
             if let Err(e) = sent {
                 *guard = None;
                 panic!("sending failed: the server dropped the connection: {e}");
             }
-            // Read up to the `listing` that answers the `list`; note error frames on the way.
             let mut error = None;
             loop {
                 match next_json(ws) {
-                    Ok(m) if m["type"] == "listing" => break,
+                    Ok(m) if m["type"] == "status" && m["speed"].as_f64() == Some(factor) => break,
                     Ok(m) if m["type"] == "error" => {
                         assert!(m["code"].is_string() && m["message"].is_string(), "{m}");
                         error = Some(m["message"].as_str().unwrap_or("").to_string());
@@ -198,7 +223,7 @@ fn client_messages_survive_mutation_on_a_live_server() {
                 None => Ok(()),
             }
         },
-        |b| viewer::protocol::parse_client(&String::from_utf8_lossy(b)).is_ok(),
+        fuzzkit::is_json,
     );
     println!(
         "viewer-session: {} error frames; {:.1} s",

@@ -29,11 +29,17 @@ async fn a_watched_episode_is_the_evaluated_one() {
         .as_array()
         .unwrap()
         .contains(&json!("expert")));
-    assert!(welcome["task_toml"].as_str().unwrap().contains("max_steps = 200"));
+    assert!(welcome["task_toml"]
+        .as_str()
+        .unwrap()
+        .contains("max_steps = 200"));
     c.send(json!({"type": "watch", "pick": {"case": 0, "episode": 0}, "controller": "expert", "speed": null}))
         .await;
     let msgs = c.collect_until("end").await;
-    let ep = msgs.iter().find(|m| m["type"] == "episode").expect("an episode message");
+    let ep = msgs
+        .iter()
+        .find(|m| m["type"] == "episode")
+        .expect("an episode message");
     assert_eq!(ep["mode"], "watch");
     let end = msgs.last().unwrap();
     let fr = frames(&msgs);
@@ -101,23 +107,56 @@ async fn bad_messages_get_error_frames_and_nobody_else_notices() {
         "{".to_string(),
         "[1, 2]".into(),
         json!({"type": "teleport"}).to_string(),
-        json!({"type": "watch", "pick": {"case": 0}, "controller": "expert", "sped": 1}).to_string(),
+        json!({"type": "watch", "pick": {"case": 0}, "controller": "expert", "sped": 1})
+            .to_string(),
         format!("{{\"type\":\"list\",\"x\":\"{}\"}}", "a".repeat(limit + 10)),
     ] {
         bad.send_text(text).await;
-        codes.push(bad.expect("error").await["code"].as_str().unwrap().to_string());
+        codes.push(
+            bad.expect("error").await["code"]
+                .as_str()
+                .unwrap()
+                .to_string(),
+        );
     }
-    assert_eq!(codes, ["malformed", "malformed", "malformed", "malformed", "too_large"]);
+    assert_eq!(
+        codes,
+        [
+            "malformed",
+            "malformed",
+            "malformed",
+            "malformed",
+            "too_large"
+        ]
+    );
     bad.send_binary(vec![0, 159, 146, 150]).await;
     assert_eq!(bad.expect("error").await["code"], "binary");
     // Well-formed but impossible requests.
     for (m, what) in [
-        (json!({"type": "watch", "pick": {"case": 7}, "controller": "expert"}), "case 7"),
-        (json!({"type": "watch", "pick": {"case": 0}, "controller": "telepathy"}), "telepathy"),
-        (json!({"type": "teleop", "pick": {"case": 0, "target": 12}}), "target 12"),
-        (json!({"type": "replay", "root": "runs", "path": "../../etc/passwd"}), ".."),
-        (json!({"type": "replay", "root": "runs", "path": "/etc/passwd"}), "relative"),
-        (json!({"type": "watch", "pick": {"case": 0}, "controller": "policy", "checkpoint": "nowhere"}), "does not exist"),
+        (
+            json!({"type": "watch", "pick": {"case": 7}, "controller": "expert"}),
+            "case 7",
+        ),
+        (
+            json!({"type": "watch", "pick": {"case": 0}, "controller": "telepathy"}),
+            "telepathy",
+        ),
+        (
+            json!({"type": "teleop", "pick": {"case": 0, "target": 12}}),
+            "target 12",
+        ),
+        (
+            json!({"type": "replay", "root": "runs", "path": "../../etc/passwd"}),
+            "..",
+        ),
+        (
+            json!({"type": "replay", "root": "runs", "path": "/etc/passwd"}),
+            "relative",
+        ),
+        (
+            json!({"type": "watch", "pick": {"case": 0}, "controller": "policy", "checkpoint": "nowhere"}),
+            "does not exist",
+        ),
     ] {
         bad.send(m).await;
         let e = bad.expect("error").await;
@@ -138,7 +177,10 @@ async fn bad_messages_get_error_frames_and_nobody_else_notices() {
         }
     }
     assert!(too_frequent >= 1, "no too_frequent error");
-    assert!(statuses < 400, "every message of the flood was served ({statuses})");
+    assert!(
+        statuses < 400,
+        "every message of the flood was served ({statuses})"
+    );
     // After a pause the client is served again.
     tokio::time::sleep(Duration::from_millis(1500)).await;
     bad.send(json!({"type": "list"})).await;
@@ -222,7 +264,10 @@ async fn keyboard_episodes_are_recorded_as_demonstrations_and_replay() {
     if end.is_null() {
         end = c.expect("end").await;
     }
-    assert!(inserted.windows(2).all(|w| w[1] > w[0]), "the wire advances: {inserted:?}");
+    assert!(
+        inserted.windows(2).all(|w| w[1] > w[0]),
+        "the wire advances: {inserted:?}"
+    );
     let rel = end["recorded"].as_str().expect("recorded").to_string();
     let set = rel.rsplit_once('/').unwrap().0.to_string();
     // `endonav demo stats` reads sets with env::read_demonstrations.
@@ -237,7 +282,11 @@ async fn keyboard_episodes_are_recorded_as_demonstrations_and_replay() {
     for s in &e.steps[1..] {
         let a = s.action.unwrap();
         let want = (s.t as f64 * dt / ramp).min(1.0);
-        assert!((a[env::GUIDEWIRE_TRANSLATION] - want).abs() < 1e-12, "step {}: {a:?}", s.t);
+        assert!(
+            (a[env::GUIDEWIRE_TRANSLATION] - want).abs() < 1e-12,
+            "step {}: {a:?}",
+            s.t
+        );
         assert!((a[env::CATHETER_TRANSLATION] - want).abs() < 1e-12);
         assert_eq!(a[env::GUIDEWIRE_ROTATION], 0.0);
     }
@@ -274,7 +323,10 @@ async fn keyboard_episodes_are_recorded_as_demonstrations_and_replay() {
     }
     let end = c.expect("end").await;
     assert!(end["recorded"].is_null());
-    assert!(end["note"].as_str().unwrap().contains("not recorded"), "{end}");
+    assert!(
+        end["note"].as_str().unwrap().contains("not recorded"),
+        "{end}"
+    );
     srv.stop();
 }
 
@@ -307,14 +359,20 @@ async fn episode_files_replay_by_resimulation() {
         .await;
     let r = c.expect("replay").await;
     assert_eq!(r["shapes"], "full");
-    assert!(r["note"].as_str().unwrap().contains("the same metrics"), "{}", r["note"]);
+    assert!(
+        r["note"].as_str().unwrap().contains("the same metrics"),
+        "{}",
+        r["note"]
+    );
     assert_eq!(
         r["outcome"]["metrics"],
         serde_json::to_value(&evals[1].metrics).unwrap()
     );
     let fr = r["frames"].as_array().unwrap();
     assert_eq!(fr.len(), evals[1].metrics.steps + 1);
-    assert!(fr.iter().all(|f| f["guidewire_mm"].as_array().is_some_and(|a| a.len() >= 6)));
+    assert!(fr
+        .iter()
+        .all(|f| f["guidewire_mm"].as_array().is_some_and(|a| a.len() >= 6)));
     // A file whose metrics do not match is still shown, and says so.
     let mut line: Value = serde_json::from_str(
         std::fs::read_to_string(runs.join("eval/push.jsonl"))
@@ -329,7 +387,11 @@ async fn episode_files_replay_by_resimulation() {
     c.send(json!({"type": "replay", "root": "runs", "path": "eval/edited.jsonl"}))
         .await;
     let r = c.expect("replay").await;
-    assert!(r["note"].as_str().unwrap().contains("differ"), "{}", r["note"]);
+    assert!(
+        r["note"].as_str().unwrap().contains("differ"),
+        "{}",
+        r["note"]
+    );
     // A policy's file without its checkpoint is refused with a reason.
     line["controller"] = json!("sac");
     std::fs::write(runs.join("eval/sac.jsonl"), format!("{line}\n")).unwrap();
@@ -353,7 +415,11 @@ async fn other_hosts_origins_and_too_many_clients_are_refused() {
     let get = |path: &str, host: &str| {
         use std::io::{Read, Write};
         let mut s = std::net::TcpStream::connect(addr).unwrap();
-        write!(s, "GET {path} HTTP/1.1\r\nHost: {host}\r\nConnection: close\r\n\r\n").unwrap();
+        write!(
+            s,
+            "GET {path} HTTP/1.1\r\nHost: {host}\r\nConnection: close\r\n\r\n"
+        )
+        .unwrap();
         let mut b = Vec::new();
         s.read_to_end(&mut b).unwrap();
         String::from_utf8_lossy(&b).to_string()

@@ -23,9 +23,8 @@ use serde_json::{json, Value};
 use tokio::sync::oneshot;
 use tokio_tungstenite::tungstenite::Message;
 
-type Ws = tokio_tungstenite::WebSocketStream<
-    tokio_tungstenite::MaybeTlsStream<tokio::net::TcpStream>,
->;
+type Ws =
+    tokio_tungstenite::WebSocketStream<tokio_tungstenite::MaybeTlsStream<tokio::net::TcpStream>>;
 type Pending = Arc<Mutex<HashMap<u64, oneshot::Sender<Value>>>>;
 
 /// The flags a headless Chromium needs in a container or CI machine without network: no
@@ -53,7 +52,12 @@ pub fn find_browser() -> Option<PathBuf> {
         return Some(PathBuf::from(p));
     }
     let path = std::env::var_os("PATH")?;
-    for name in ["chromium", "chromium-browser", "google-chrome", "google-chrome-stable"] {
+    for name in [
+        "chromium",
+        "chromium-browser",
+        "google-chrome",
+        "google-chrome-stable",
+    ] {
         for dir in std::env::split_paths(&path) {
             let p = dir.join(name);
             if p.is_file() {
@@ -181,7 +185,12 @@ impl Browser {
     }
 
     /// Call `method` (in `session`, or on the browser) and return its result.
-    pub async fn call(&self, method: &str, params: Value, session: Option<&str>) -> Result<Value, String> {
+    pub async fn call(
+        &self,
+        method: &str,
+        params: Value,
+        session: Option<&str>,
+    ) -> Result<Value, String> {
         let id = self.next_id.fetch_add(1, Ordering::SeqCst);
         let mut msg = json!({"id": id, "method": method, "params": params});
         if let Some(s) = session {
@@ -305,8 +314,12 @@ impl Page<'_> {
                 return Ok(());
             }
             if t0.elapsed() > within {
-                let state = self.eval("JSON.stringify(window.endonav && endonav.state())").await;
-                return Err(format!("timed out waiting for `{expr}`; page state: {state:?}"));
+                let state = self
+                    .eval("JSON.stringify(window.endonav && endonav.state())")
+                    .await;
+                return Err(format!(
+                    "timed out waiting for `{expr}`; page state: {state:?}"
+                ));
             }
             tokio::time::sleep(Duration::from_millis(100)).await;
         }

@@ -14,10 +14,8 @@ use tokio_tungstenite::tungstenite::Message;
 
 /// A fresh folder under the target directory.
 pub fn temp_dir(tag: &str) -> PathBuf {
-    let d = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!(
-        "viewer-{tag}-{}",
-        std::process::id()
-    ));
+    let d =
+        Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("viewer-{tag}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d
