@@ -395,7 +395,7 @@ async fn client(socket: WebSocket, sh: Arc<Shared>) {
             Err(_) => break, // transport error (e.g. beyond the transport size limit)
         };
         if let Some(r) = reply {
-            if out_tx.send(Out::Msg(r)).await.is_err() {
+            if out_tx.send(Out::Msg(Box::new(r))).await.is_err() {
                 break;
             }
         }

@@ -21,8 +21,8 @@ use crate::teleop::{Teleop, DEFAULT_RAMP_S};
 
 /// What the session sends to the connection's writer.
 pub(crate) enum Out {
-    /// A message.
-    Msg(ServerMsg),
+    /// A message (boxed: a `welcome` is hundreds of bytes, a frame's box 8).
+    Msg(Box<ServerMsg>),
     /// A step (the writer batches consecutive frames).
     Frame(Box<Frame>),
 }
@@ -113,7 +113,7 @@ pub(crate) fn run(shared: Arc<Shared>, rx: Receiver<ClientMsg>, out: Sender<Out>
 
 impl Session {
     fn send(&mut self, m: ServerMsg) {
-        if self.out.blocking_send(Out::Msg(m)).is_err() {
+        if self.out.blocking_send(Out::Msg(Box::new(m))).is_err() {
             self.closed = true;
         }
     }

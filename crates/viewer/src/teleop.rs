@@ -118,8 +118,8 @@ impl Teleop {
         for k in keys {
             now[k.index()] = true;
         }
-        for i in 0..8 {
-            match (self.held_steps[i], now[i]) {
+        for (i, &down) in now.iter().enumerate() {
+            match (self.held_steps[i], down) {
                 (None, true) => {
                     self.held_steps[i] = Some(0);
                     self.tapped[i] = true;
