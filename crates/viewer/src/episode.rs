@@ -209,3 +209,17 @@ pub(crate) fn outcome(m: &EpisodeMetrics, sim_error: Option<&str>) -> Outcome {
         metrics: Some(m.clone()),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_panic_below_becomes_an_error_that_ends_only_the_episode() {
+        let e = guarded(|| -> u32 { panic!("solver blew up") }).unwrap_err();
+        assert!(e.to_string().contains("solver blew up"), "{e}");
+        let e = guarded(|| -> u32 { panic!("{}", String::from("owned message")) }).unwrap_err();
+        assert!(e.to_string().contains("owned message"), "{e}");
+        assert_eq!(guarded(|| 7).unwrap(), 7);
+    }
+}

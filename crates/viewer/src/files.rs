@@ -49,7 +49,12 @@ pub fn resolve(root: &Path, rel: &str) -> Result<PathBuf> {
         return Err(refuse("contains a NUL byte"));
     }
     let p = Path::new(rel);
-    if !p.components().all(|c| matches!(c, Component::Normal(_))) {
+    // `Path::components` drops inner `.` and empty segments (`a/./b`, `a//b`), so the
+    // segments are checked as written too: one spelling per file.
+    let plain_segments = rel
+        .split(['/', '\\'])
+        .all(|s| !s.is_empty() && s != "." && s != "..");
+    if !plain_segments || !p.components().all(|c| matches!(c, Component::Normal(_))) {
         return Err(refuse(
             "must be relative to the folder, without `..` or `.` components",
         ));
@@ -269,6 +274,8 @@ mod tests {
             "a/../../x",
             "./a",
             "a/./b",
+            "a//b/x.jsonl",
+            "a/b/",
             "missing",
         ] {
             assert!(resolve(&root, bad).is_err(), "{bad:?} was accepted");
