@@ -52,6 +52,11 @@ impl Centerlines {
         &self.graph
     }
 
+    /// The vessel tree the centerlines were indexed from.
+    pub fn tree(&self) -> &VesselTree {
+        &self.tree
+    }
+
     fn length_mm(&self, b: BranchId) -> f64 {
         self.graph.branch_length_mm(b).unwrap_or(0.0)
     }

@@ -461,6 +461,11 @@ impl<S: Simulator> Env<S> {
         self.episode.as_ref().map(|e| &e.obs)
     }
 
+    /// The simulator (diagnostics: e.g. [`crate::PhysicsSim::sim`] for the rod's state).
+    pub fn simulator(&self) -> &S {
+        &self.sim
+    }
+
     /// Privileged: the devices' latest state (3D, forces): for the scripted expert,
     /// demonstrations and pictures, never for the agent.
     pub fn snapshot(&self) -> Option<&SimSnapshot> {

@@ -24,6 +24,7 @@ use crate::action::{
     Action, CATHETER_ROTATION, CATHETER_TRANSLATION, GUIDEWIRE_ROTATION, GUIDEWIRE_TRANSLATION,
 };
 use crate::controller::{Controller, ControllerInput};
+use crate::course::SideBranch;
 
 /// Settings of the scripted expert.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -98,6 +99,37 @@ pub struct ExpertParams {
     /// Most steps a positioning move of the wire takes before the expert goes on, steps.
     /// Default: 4 (on vasc07 such moves waited 40–60 steps for the last 0.1 mm).
     pub move_steps: usize,
+    /// While the pair advances, the catheter's shaped tip (and the wire inside it) is turned
+    /// so that the pair's bend points along the route (into its turn, away from ostia), as
+    /// an operator steers a pre-shaped micro-catheter. Default: true (the `paper` devices'
+    /// catheter has a J tip, which carries most of the pair's curvature; with a straight
+    /// catheter the bend is too small to read and nothing turns).
+    pub pair_aim: bool,
+    /// Times a stalled or misdirected pair is pulled back and pushed again as a pair (its
+    /// bend turned a further `retry_turn_rad` each time) before the wire leads. Default: 2
+    /// (in ≥ 100° siphon loops a leading wire alone stalls where the pair gets through).
+    pub pair_tries: usize,
+    /// Aim errors below this are not corrected, rad (hysteresis against the aim swinging
+    /// from step to step). Default: 0.25 (≈ 14°).
+    pub aim_deadband_rad: f64,
+    /// Weight of the previous step's wanted bend direction in the new one (0: none; the
+    /// wanted direction is smoothed over steps near side branches). Default: 0.6.
+    pub aim_smoothing: f64,
+    /// Least lateral bend of a tip (sine of the angle between its last 0.5 mm and its shaft
+    /// 4–6 mm back) for its orientation to be read; below it the tip is held, not turned.
+    /// Default: 0.1 (≈ 6°; a bend straightened by the wall points nowhere readable).
+    pub min_bend: f64,
+    /// While the pair's tip is in the carotid siphon (the ICA's cavernous and clinoid
+    /// segments), a pair that stops making progress is not pulled back: it keeps pushing
+    /// (only a tip in a side branch beyond `pair_wrong_margin_mm` backs off). Default: true
+    /// (on the hard set, hard01/05/10/15/20 × 8 episodes, stall back-offs in ≥ 100° loops
+    /// ended 20 of 40 episodes as siphon stalls; pushing on passes the loop, as push-only
+    /// does).
+    pub push_through_siphon: bool,
+    /// A tip whose nearest centerline is a side branch with its ostium more than this far
+    /// ahead of the tip's point on the route is not in that branch, mm (it would have had to
+    /// pass the ostium). Default: 3.
+    pub ostium_ahead_mm: f64,
 }
 
 impl Default for ExpertParams {
@@ -128,6 +160,13 @@ impl Default for ExpertParams {
             avoid_weight: 1.0,
             min_move: 0.5,
             move_steps: 4,
+            pair_aim: true,
+            pair_tries: 2,
+            aim_deadband_rad: 0.25,
+            aim_smoothing: 0.6,
+            min_bend: 0.1,
+            push_through_siphon: true,
+            ostium_ahead_mm: 3.0,
         }
     }
 }
@@ -138,8 +177,13 @@ enum Mode {
     Pair,
     /// Both devices pull back until the catheter tip is on the route at least `backoff_mm`
     /// before `stuck_s` (by position: pulling first takes up slack), at most to
-    /// `min_cath_mm` inserted; then the wire is pushed out of the catheter and steers.
-    PairBackOff { stuck_s: f64, min_cath_mm: f64 },
+    /// `min_cath_mm` inserted; then the pair pushes again (`then_pair`, its bend turned a
+    /// further step) or the wire is pushed out of the catheter and steers.
+    PairBackOff {
+        stuck_s: f64,
+        min_cath_mm: f64,
+        then_pair: bool,
+    },
     /// The wire pushes its curved tip out of the catheter, then steers.
     TipOut { until_s: f64, steps: usize },
     /// The wire leads, aimed, until its tip passes route arc `until_s`.
@@ -165,6 +209,10 @@ pub struct Expert {
     history_mm: Vec<f64>,
     last_push: f64,
     wire_tries: usize,
+    pair_tries: usize,
+    /// The smoothed wanted bend directions (world frame) of the wire and of the pair.
+    wire_want: Option<DVec3>,
+    pair_want: Option<DVec3>,
 }
 
 impl Expert {
@@ -176,6 +224,9 @@ impl Expert {
             history_mm: Vec::new(),
             last_push: 0.0,
             wire_tries: 0,
+            pair_tries: 0,
+            wire_want: None,
+            pair_want: None,
         }
     }
 }
@@ -246,6 +297,83 @@ fn signed_angle(from: DVec3, to: DVec3, axis: DVec3) -> Option<f64> {
     Some(a.cross(b).dot(axis).atan2(a.dot(b)))
 }
 
+/// Where a shaped tip is on the route, for aiming its bend.
+struct AimContext<'a> {
+    route: &'a [DVec3],
+    branches: &'a [SideBranch],
+    tip_mm: DVec3,
+    s_tip_mm: f64,
+}
+
+/// The rotation about the shaft (rad, signed, not yet wrapped) that turns the bend of a
+/// shaped tip onto where it should point: into the route's turn ahead when it turns, else
+/// toward the centerline 4 mm ahead, in both cases also away from the ostia of side branches
+/// just ahead. `shape` is the device's centreline, tip first, mm. `smooth` holds the wanted
+/// direction of the last step (world frame), blended in by `aim_smoothing`. `None` when the
+/// tip's bend cannot be read (straightened) or nothing is wanted.
+fn aim_error(
+    p: &ExpertParams,
+    shape: &[DVec3],
+    at: &AimContext<'_>,
+    smooth: &mut Option<DVec3>,
+) -> Option<f64> {
+    if shape.len() < 2 {
+        return None;
+    }
+    let tip_dir = (shape[0] - point_at(shape, 0.5)).try_normalize()?;
+    let sd = (point_at(shape, 4.0) - point_at(shape, 6.0)).try_normalize()?;
+    if lateral(tip_dir, sd).length() < p.min_bend {
+        return None;
+    }
+    let route = at.route;
+    let s_tip = at.s_tip_mm;
+    let tangent = |s: f64| (point_at(route, s + 1.0) - point_at(route, s - 1.0)).try_normalize();
+    let turn = match (tangent(s_tip + p.lookahead_mm), tangent(s_tip)) {
+        (Some(x), Some(y)) => x - y,
+        _ => DVec3::ZERO,
+    };
+    let lt = lateral(turn, sd);
+    let centre = lateral(point_at(route, s_tip + 4.0) - at.tip_mm, sd);
+    let base = if lt.length() > p.turn_threshold {
+        lt.try_normalize()
+    } else if centre.length() > 0.3 {
+        centre.try_normalize()
+    } else {
+        None
+    };
+    // Away from the ostia of side branches just ahead of the tip.
+    let away: DVec3 = at
+        .branches
+        .iter()
+        .filter(|b| {
+            b.route_arc_mm > s_tip - p.avoid_behind_mm && b.route_arc_mm < s_tip + p.lookahead_mm
+        })
+        .filter_map(|b| lateral(b.direction, sd).try_normalize())
+        .fold(DVec3::ZERO, |acc, d| acc - d);
+    let away = away.try_normalize().map(|v| p.avoid_weight * v);
+    let want = match (base, away) {
+        (Some(b), Some(v)) => (b + v).try_normalize(),
+        (b, v) => b.or(v),
+    };
+    let Some(want) = want else {
+        *smooth = None;
+        return None;
+    };
+    let want = match *smooth {
+        Some(prev) => (p.aim_smoothing * prev + (1.0 - p.aim_smoothing) * want)
+            .try_normalize()
+            .unwrap_or(want),
+        None => want,
+    };
+    *smooth = Some(want);
+    signed_angle(tip_dir, want, sd)
+}
+
+/// `x` wrapped to (−π, π], rad.
+fn wrap_angle(x: f64) -> f64 {
+    x - std::f64::consts::TAU * (x / std::f64::consts::TAU).round()
+}
+
 impl Controller for Expert {
     fn name(&self) -> &str {
         "expert"
@@ -256,6 +384,9 @@ impl Controller for Expert {
         self.history_mm.clear();
         self.last_push = 0.0;
         self.wire_tries = 0;
+        self.pair_tries = 0;
+        self.wire_want = None;
+        self.pair_want = None;
     }
 
     fn act(&mut self, input: &ControllerInput<'_>) -> Action {
@@ -270,7 +401,7 @@ impl Controller for Expert {
         let cl = input.centerlines;
         let loc = cl.nearest(tip);
         let path_mm = input.course.path_length_mm(&loc);
-        let wrong_by = |m: f64| input.course.in_wrong_branch(&loc, m);
+
         // Progress is judged only over steps that pushed the wire.
         if self.last_push > 0.1 {
             self.history_mm.push(path_mm);
@@ -280,6 +411,18 @@ impl Controller for Expert {
             |k: usize| n > k && self.history_mm[n - 1 - k] - path_mm < p.stall_progress_mm;
         let stalled = stalled_for(p.stall_steps);
         let (s_tip, s_end) = project_on_route(route, tip);
+        // In a branch off the route beyond margin `m`; a side branch whose ostium lies
+        // ahead of the tip (along the route) does not count: in tight loops a side branch
+        // running beside the route is often the nearest centerline while the tip is still
+        // in the route's lumen before that ostium.
+        let wrong_by = |m: f64| {
+            input.course.in_wrong_branch(&loc, m)
+                && !input
+                    .course
+                    .side_branches()
+                    .iter()
+                    .any(|b| b.branch == loc.branch && b.route_arc_mm > s_tip + p.ostium_ahead_mm)
+        };
         let wire_in = wire.inserted_mm;
         let cath_in = snap.catheter.inserted_mm;
         // Speed (normalised) that moves a device from `now` to `want` in one step.
@@ -292,11 +435,19 @@ impl Controller for Expert {
             Mode::Pair => {
                 // Stuck in a side branch's ostium: the tip's nearest centerline is off the
                 // route (however slightly) and the pair has stopped.
-                let jammed = wrong_by(0.0) && stalled_for(p.ostium_stall_steps);
-                if wrong_by(p.pair_wrong_margin_mm) || jammed || stalled_for(p.pair_stall_steps) {
+                let siphon = p.push_through_siphon && crate::episode::in_siphon(cl.tree(), &loc);
+                let jammed = !siphon && wrong_by(0.0) && stalled_for(p.ostium_stall_steps);
+                let stuck = !siphon && stalled_for(p.pair_stall_steps);
+                if wrong_by(p.pair_wrong_margin_mm) || jammed || stuck {
+                    // Pull back (releasing the load the rod has stored), then push again as
+                    // a pair with the bend turned on, or, after `pair_tries`, lead with the
+                    // wire.
+                    let then_pair = self.pair_tries < p.pair_tries;
+                    self.pair_tries += 1;
                     self.mode = Mode::PairBackOff {
                         stuck_s: s_tip,
                         min_cath_mm: (cath_in - 4.0 * p.backoff_mm).max(0.0),
+                        then_pair,
                     };
                     self.history_mm.clear();
                     a[CATHETER_TRANSLATION] = -1.0;
@@ -307,11 +458,31 @@ impl Controller for Expert {
                         wire_in + a[GUIDEWIRE_TRANSLATION] * step_mm - p.pair_gap_mm,
                         cath_in,
                     );
+                    if p.pair_aim {
+                        // Steer the pair with the catheter's shaped tip; the wire inside
+                        // turns with it (its own bend adds to the pair's).
+                        let s_cath = project_on_route(route, snap.catheter.tip_mm()).0;
+                        let at = AimContext {
+                            route,
+                            branches: input.course.side_branches(),
+                            tip_mm: snap.catheter.tip_mm(),
+                            s_tip_mm: s_cath,
+                        };
+                        let offset = self.pair_tries as f64 * p.retry_turn_rad;
+                        let err = aim_error(&p, &snap.catheter_shape_mm, &at, &mut self.pair_want)
+                            .map(|e| wrap_angle(e + offset));
+                        if let Some(err) = err.filter(|e| e.abs() > p.aim_deadband_rad) {
+                            let r = (err / rot_step_rad).clamp(-1.0, 1.0);
+                            a[CATHETER_ROTATION] = r;
+                            a[GUIDEWIRE_ROTATION] = r;
+                        }
+                    }
                 }
             }
             Mode::PairBackOff {
                 stuck_s,
                 min_cath_mm,
+                then_pair,
             } => {
                 let cath_tip = snap.catheter.tip_mm();
                 let (s_cath, _) = project_on_route(route, cath_tip);
@@ -320,6 +491,10 @@ impl Controller for Expert {
                     a[CATHETER_TRANSLATION] = -1.0;
                     // The wire comes back with the catheter, its tip just inside.
                     a[GUIDEWIRE_TRANSLATION] = toward(cath_in - step_mm, wire_in).min(0.0);
+                } else if then_pair {
+                    self.mode = Mode::Pair;
+                    self.pair_want = None;
+                    self.history_mm.clear();
                 } else {
                     self.mode = Mode::TipOut {
                         until_s: stuck_s + p.lead_past_mm,
@@ -350,6 +525,8 @@ impl Controller for Expert {
                     if cath_in >= wire_in - p.pair_gap_mm - 0.5 {
                         self.mode = Mode::Pair;
                         self.wire_tries = 0;
+                        self.pair_tries = 0;
+                        self.pair_want = None;
                         self.history_mm.clear();
                     }
                     a[CATHETER_TRANSLATION] = toward(wire_in - p.pair_gap_mm, cath_in);
@@ -368,6 +545,7 @@ impl Controller for Expert {
                     self.mode = Mode::PairBackOff {
                         stuck_s: until_s - p.lead_past_mm,
                         min_cath_mm: (cath_in - 2.0 * p.backoff_mm).max(0.0),
+                        then_pair: false,
                     };
                     self.history_mm.clear();
                 } else if wrong || stalled {
@@ -388,60 +566,27 @@ impl Controller for Expert {
                     self.history_mm.clear();
                     a[GUIDEWIRE_TRANSLATION] = toward(wire_mm, wire_in).min(0.0);
                 } else {
-                    // Aim the bend: into the route's turn ahead, else at the centerline.
+                    // Aim the bend: into the route's turn ahead, else at the centerline;
+                    // each retry from here aims a further step around the shaft.
                     let shape = if snap.guidewire_shape_mm.len() >= 2 {
                         snap.guidewire_shape_mm.as_slice()
                     } else {
                         &wire.tracking_mm[..]
                     };
-                    let tip_dir = (shape[0] - point_at(shape, 0.5)).try_normalize();
-                    let shaft_dir = (point_at(shape, 4.0) - point_at(shape, 6.0)).try_normalize();
-                    let tangent = |s: f64| {
-                        (point_at(route, s + 1.0) - point_at(route, s - 1.0)).try_normalize()
+                    let at = AimContext {
+                        route,
+                        branches: input.course.side_branches(),
+                        tip_mm: tip,
+                        s_tip_mm: s_tip,
                     };
-                    let turn = match (tangent(s_tip + p.lookahead_mm), tangent(s_tip)) {
-                        (Some(x), Some(y)) => x - y,
-                        _ => DVec3::ZERO,
-                    };
-                    let aim_error = match (tip_dir, shaft_dir) {
-                        (Some(t), Some(sd)) => {
-                            let lt = lateral(turn, sd);
-                            let centre = lateral(point_at(route, s_tip + 4.0) - tip, sd);
-                            let base = if lt.length() > p.turn_threshold {
-                                lt.try_normalize()
-                            } else if centre.length() > 0.3 {
-                                centre.try_normalize()
-                            } else {
-                                None
-                            };
-                            // Away from the ostia of side branches just ahead of the tip.
-                            let away: DVec3 = input
-                                .course
-                                .side_branches()
-                                .iter()
-                                .filter(|b| {
-                                    b.route_arc_mm > s_tip - p.avoid_behind_mm
-                                        && b.route_arc_mm < s_tip + p.lookahead_mm
-                                })
-                                .filter_map(|b| lateral(b.direction, sd).try_normalize())
-                                .fold(DVec3::ZERO, |acc, d| acc - d);
-                            let away = away.try_normalize().map(|v| p.avoid_weight * v);
-                            let want = match (base, away) {
-                                (Some(b), Some(v)) => (b + v).try_normalize(),
-                                (b, v) => b.or(v),
-                            };
-                            // Each retry from here aims a further step around the shaft.
-                            let offset = self.wire_tries as f64 * p.retry_turn_rad;
-                            want.and_then(|w| signed_angle(t, w, sd)).map(|e| {
-                                let x = e + offset;
-                                x - std::f64::consts::TAU * (x / std::f64::consts::TAU).round()
-                            })
-                        }
-                        _ => None,
-                    };
+                    let offset = self.wire_tries as f64 * p.retry_turn_rad;
+                    let aim_error = aim_error(&p, shape, &at, &mut self.wire_want)
+                        .map(|e| wrap_angle(e + offset));
                     let push = match aim_error {
                         Some(err) => {
-                            a[GUIDEWIRE_ROTATION] = (err / rot_step_rad).clamp(-1.0, 1.0);
+                            if err.abs() > p.aim_deadband_rad {
+                                a[GUIDEWIRE_ROTATION] = (err / rot_step_rad).clamp(-1.0, 1.0);
+                            }
                             if err.abs() <= p.aim_tolerance_rad {
                                 p.steer_push
                             } else {
@@ -491,7 +636,6 @@ impl Controller for Expert {
                 }
             }
         }
-        a[CATHETER_ROTATION] = 0.0;
         self.last_push = a[GUIDEWIRE_TRANSLATION];
         a
     }

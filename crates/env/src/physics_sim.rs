@@ -5,7 +5,9 @@
 //! the one place that converts between them, so neither side knows the other's internals.
 
 use anatomy::Lumen;
-use physics::{Action, DeviceAction, DriveLimits, Insertion, Sim, SimParams, StepOutput};
+use physics::{
+    Action, DeviceAction, DriveLimits, Insertion, Sim, SimParams, StepOutput, StepStats,
+};
 
 use crate::error::{EnvError, Result};
 use crate::params::EnvParams;
@@ -18,6 +20,7 @@ pub struct PhysicsSim {
     drive: DriveLimits,
     sim: Option<Sim>,
     spacing_mm: f64,
+    last_stats: Option<StepStats>,
 }
 
 impl PhysicsSim {
@@ -36,12 +39,25 @@ impl PhysicsSim {
             drive,
             sim: None,
             spacing_mm: env.tracking_spacing_mm,
+            last_stats: None,
         })
     }
 
     /// The simulator of the task `env`: its mechanics (`env.physics`) and its drive.
     pub fn for_task(env: &EnvParams) -> Result<Self> {
         Self::new(env.physics, env)
+    }
+
+    /// The rod simulator of the current episode (diagnostics: nodes, wall forces, base
+    /// force); `None` before the first reset.
+    pub fn sim(&self) -> Option<&Sim> {
+        self.sim.as_ref()
+    }
+
+    /// Solver statistics of the last step (substeps, convergence, residual, contacts);
+    /// `None` before the first step of an episode.
+    pub fn last_stats(&self) -> Option<&StepStats> {
+        self.last_stats.as_ref()
     }
 
     /// The physics parameters in use.
@@ -112,6 +128,7 @@ impl Simulator for PhysicsSim {
         .map_err(|e| SimFailure::new(e.to_string()))?;
         sim.reset(start.guidewire_rotation_rad, start.catheter_rotation_rad);
         self.spacing_mm = start.tracking_spacing_mm;
+        self.last_stats = None;
         let snap = Self::snapshot(&sim, self.spacing_mm, None);
         self.sim = Some(sim);
         Ok(snap)
@@ -145,6 +162,7 @@ impl Simulator for PhysicsSim {
                 },
             )
             .map_err(|e| SimFailure::new(e.to_string()))?;
+        self.last_stats = Some(out.stats);
         Ok(Self::snapshot(sim, self.spacing_mm, Some(&out)))
     }
 }
