@@ -52,7 +52,11 @@ fn main() {
             while s0 + 11.0 < len {
                 let t0 = (at(s0 + 0.5) - at(s0 - 0.5)).normalize();
                 let t1 = (at(s0 + 10.5) - at(s0 + 9.5)).normalize();
-                line += &format!(" {:.0}@{:.0}", t0.dot(t1).clamp(-1.0, 1.0).acos().to_degrees(), s0);
+                line += &format!(
+                    " {:.0}@{:.0}",
+                    t0.dot(t1).clamp(-1.0, 1.0).acos().to_degrees(),
+                    s0
+                );
                 s0 += 5.0;
             }
             println!("{line} (route {len:.0} mm)");
@@ -129,7 +133,11 @@ fn main() {
                         let w = cd.centerlines.wall(*p).signed_distance_mm;
                         println!(
                             "  rod s {:6.1} route arc {:6.1} slack {:+5.1} wall {:+.2} F {:.1} mN",
-                            sa[k], ra, sa[k] - ra, w, sim.contact_force_n()[k].length() * 1e3
+                            sa[k],
+                            ra,
+                            sa[k] - ra,
+                            w,
+                            sim.contact_force_n()[k].length() * 1e3
                         );
                         next += 10.0;
                     }

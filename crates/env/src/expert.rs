@@ -369,6 +369,15 @@ fn aim_error(
     signed_angle(tip_dir, want, sd)
 }
 
+/// True when `branch` leaves the route at an ostium more than `margin_mm` ahead of route arc
+/// `s_tip_mm` (a tip that has not got there cannot be in it), mm. Branches that do not leave
+/// the route itself (sub-branches of a side branch) are never ahead.
+fn ostium_ahead(branches: &[SideBranch], branch: usize, s_tip_mm: f64, margin_mm: f64) -> bool {
+    branches
+        .iter()
+        .any(|b| b.branch == branch && b.route_arc_mm > s_tip_mm + margin_mm)
+}
+
 /// `x` wrapped to (−π, π], rad.
 fn wrap_angle(x: f64) -> f64 {
     x - std::f64::consts::TAU * (x / std::f64::consts::TAU).round()
@@ -417,11 +426,12 @@ impl Controller for Expert {
         // in the route's lumen before that ostium.
         let wrong_by = |m: f64| {
             input.course.in_wrong_branch(&loc, m)
-                && !input
-                    .course
-                    .side_branches()
-                    .iter()
-                    .any(|b| b.branch == loc.branch && b.route_arc_mm > s_tip + p.ostium_ahead_mm)
+                && !ostium_ahead(
+                    input.course.side_branches(),
+                    loc.branch,
+                    s_tip,
+                    p.ostium_ahead_mm,
+                )
         };
         let wire_in = wire.inserted_mm;
         let cath_in = snap.catheter.inserted_mm;
@@ -638,5 +648,124 @@ impl Controller for Expert {
         }
         self.last_push = a[GUIDEWIRE_TRANSLATION];
         a
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A straight route along +z that turns toward +x from z = 20 mm (a quarter circle of
+    /// radius 5 mm), 1 mm spacing.
+    fn turning_route() -> Vec<DVec3> {
+        let mut r: Vec<DVec3> = (0..=20).map(|k| DVec3::new(0.0, 0.0, k as f64)).collect();
+        for k in 1..=8 {
+            let a = k as f64 / 8.0 * std::f64::consts::FRAC_PI_2;
+            r.push(DVec3::new(5.0 - 5.0 * a.cos(), 0.0, 20.0 + 5.0 * a.sin()));
+        }
+        r
+    }
+
+    /// A device along +z ending at z = `tip_z`, its last 2 mm bent toward `bend` (unit, ⊥ z)
+    /// by `angle` rad; tip first.
+    fn bent_shape(tip_z: f64, bend: DVec3, angle: f64) -> Vec<DVec3> {
+        let knee = DVec3::new(0.0, 0.0, tip_z - 2.0);
+        let tip = knee + 2.0 * (angle.cos() * DVec3::Z + angle.sin() * bend);
+        let mut s = vec![tip, knee];
+        s.extend((1..=10).map(|k| knee - DVec3::Z * k as f64));
+        s
+    }
+
+    fn ctx(route: &[DVec3], tip: DVec3) -> AimContext<'_> {
+        AimContext {
+            route,
+            branches: &[],
+            tip_mm: tip,
+            s_tip_mm: project_on_route(route, tip).0,
+        }
+    }
+
+    #[test]
+    fn the_bend_is_aimed_into_the_routes_turn() {
+        let p = ExpertParams {
+            aim_smoothing: 0.0,
+            ..ExpertParams::default()
+        };
+        let route = turning_route();
+        // tip 2 mm before the turn, bent toward +y: the turn is toward +x, a quarter turn
+        // about +z the negative way (from +y to +x)
+        let shape = bent_shape(18.0, DVec3::Y, 0.5);
+        let err = aim_error(&p, &shape, &ctx(&route, shape[0]), &mut None).unwrap();
+        assert!(
+            (err + std::f64::consts::FRAC_PI_2).abs() < 0.1,
+            "aim error {err} rad, want −π/2"
+        );
+        // bent toward +x already: nothing to turn
+        let shape = bent_shape(18.0, DVec3::X, 0.5);
+        let err = aim_error(&p, &shape, &ctx(&route, shape[0]), &mut None).unwrap();
+        assert!(err.abs() < 0.1, "aim error {err} rad, want 0");
+    }
+
+    #[test]
+    fn a_straightened_tip_is_not_turned() {
+        let p = ExpertParams::default();
+        let route = turning_route();
+        // bent by 3° only (sin 3° < min_bend): its orientation cannot be read
+        let shape = bent_shape(18.0, DVec3::Y, 0.05);
+        let mut smooth = None;
+        assert_eq!(
+            aim_error(&p, &shape, &ctx(&route, shape[0]), &mut smooth),
+            None
+        );
+        let shape = bent_shape(18.0, DVec3::Y, 0.5);
+        assert!(aim_error(&p, &shape, &ctx(&route, shape[0]), &mut smooth).is_some());
+    }
+
+    #[test]
+    fn the_wanted_direction_is_smoothed_over_steps() {
+        let p = ExpertParams::default();
+        let route = turning_route();
+        let shape = bent_shape(18.0, DVec3::Y, 0.5);
+        // last step wanted −y; now the route wants +x: the blend lies between them, so the
+        // error is not the quarter turn a fresh aim asks for (it keeps part of the old aim)
+        let mut smooth = Some(-DVec3::Y);
+        let err = aim_error(&p, &shape, &ctx(&route, shape[0]), &mut smooth).unwrap();
+        let fresh = aim_error(&p, &shape, &ctx(&route, shape[0]), &mut None).unwrap();
+        assert!(
+            err.abs() > fresh.abs() + 0.2,
+            "smoothed {err}, fresh {fresh}"
+        );
+        assert!(smooth.is_some_and(|w| w.x > 0.0 && w.y < 0.0), "{smooth:?}");
+        // without smoothing the memory plays no part
+        let q = ExpertParams {
+            aim_smoothing: 0.0,
+            ..p
+        };
+        let e0 = aim_error(&q, &shape, &ctx(&route, shape[0]), &mut Some(-DVec3::Y)).unwrap();
+        assert!((e0 - fresh).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_side_branch_ahead_of_the_tip_is_not_where_the_tip_is() {
+        let b = |branch, arc| SideBranch {
+            branch,
+            ostium_mm: DVec3::ZERO,
+            direction: DVec3::X,
+            route_arc_mm: arc,
+        };
+        let branches = [b(4, 150.0), b(5, 160.0)];
+        assert!(ostium_ahead(&branches, 5, 150.0, 3.0));
+        assert!(!ostium_ahead(&branches, 5, 158.0, 3.0));
+        assert!(!ostium_ahead(&branches, 4, 150.0, 3.0));
+        // not a side branch of the route (e.g. a sub-branch): never ahead
+        assert!(!ostium_ahead(&branches, 9, 0.0, 3.0));
+    }
+
+    #[test]
+    fn wrap_angle_maps_into_one_turn() {
+        use std::f64::consts::PI;
+        assert!((wrap_angle(3.0 * PI / 2.0) + PI / 2.0).abs() < 1e-12);
+        assert!((wrap_angle(-3.0 * PI / 2.0) - PI / 2.0).abs() < 1e-12);
+        assert!((wrap_angle(0.3) - 0.3).abs() < 1e-12);
     }
 }
