@@ -457,3 +457,68 @@ async fn other_hosts_origins_and_too_many_clients_are_refused() {
     b.expect("listing").await;
     srv.stop();
 }
+
+/// Copy a file or folder tree.
+fn copy_tree(from: &std::path::Path, to: &std::path::Path) {
+    if from.is_dir() {
+        std::fs::create_dir_all(to).unwrap();
+        for e in std::fs::read_dir(from).unwrap() {
+            let e = e.unwrap();
+            copy_tree(&e.path(), &to.join(e.file_name()));
+        }
+    } else {
+        std::fs::copy(from, to).unwrap();
+    }
+}
+
+/// A checkpoint's policy watched live is the policy `endonav eval --checkpoint` runs: the
+/// committed experiment-1 run (results/exp1-vasc01-r1, R1 on vasc01) copied into the runs
+/// folder, its episode 0 compared with the evaluation schedule's.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_checkpoint_policy_is_watched_as_it_is_evaluated() {
+    let (srv, runs) = server("policy", 200);
+    let src = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../results/exp1-vasc01-r1");
+    let run = runs.join("exp1");
+    std::fs::create_dir_all(&run).unwrap();
+    for f in ["env.toml", "config.toml", "best"] {
+        copy_tree(&src.join(f), &run.join(f));
+    }
+    let (mut c, _) = Client::connect(srv.addr()).await;
+    c.send(
+        json!({"type": "watch", "pick": {"case": 0, "episode": 0}, "controller": "policy",
+                  "checkpoint": "exp1/best", "speed": null}),
+    )
+    .await;
+    let msgs = c.collect_until("end").await;
+    assert!(
+        !msgs.iter().any(|m| m["type"] == "error"),
+        "{:?}",
+        msgs.iter().find(|m| m["type"] == "error")
+    );
+    let end = msgs.last().unwrap();
+    // The same episode through the evaluation schedule, with the run's own task settings.
+    let dir = run.join("best");
+    let (_, eval) = agent::EnvSpec::load_near(&dir)
+        .unwrap()
+        .nav_params()
+        .unwrap();
+    let params = env::EnvParams {
+        cases: vec!["vasc01".into()],
+        ..eval
+    };
+    let (_, snapshot) = agent::load_policy(&dir).unwrap();
+    let cases = Arc::new(env::CaseSet::load(&params.cases).unwrap());
+    let make = || -> env::Result<Box<dyn env::Controller>> {
+        Ok(Box::new(
+            agent::PolicyController::new(snapshot.clone(), "policy").unwrap(),
+        ))
+    };
+    let want = env::evaluation::run_schedule(&make, &params, &cases, 1, 0, false).unwrap();
+    assert_eq!(
+        end["outcome"]["metrics"],
+        serde_json::to_value(&want[0].metrics).unwrap(),
+        "the watched policy episode differs from the evaluated one"
+    );
+    assert_eq!(frames(&msgs).len(), want[0].metrics.steps + 1);
+    srv.stop();
+}
