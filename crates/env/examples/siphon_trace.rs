@@ -46,7 +46,7 @@ fn main() {
             }
             // the route's turn over 10 mm, every 5 mm of route arc
             let len: f64 = route.windows(2).map(|w| w[0].distance(w[1])).sum();
-            let at = |s: f64| point_at(route, s);
+            let at = |s: f64| env::point_at(route, s);
             let mut line = String::from("turn/10mm (deg) from arc 100:");
             let mut s0 = 100.0;
             while s0 + 11.0 < len {
@@ -129,7 +129,7 @@ fn main() {
                 let mut next = 0.0;
                 for (k, p) in x.iter().enumerate() {
                     if sa[k] + 1e-9 >= next {
-                        let ra = project(route, *p);
+                        let ra = env::project_on_route(route, *p).0;
                         let w = cd.centerlines.wall(*p).signed_distance_mm;
                         println!(
                             "  rod s {:6.1} route arc {:6.1} slack {:+5.1} wall {:+.2} F {:.1} mN",
@@ -153,35 +153,4 @@ fn main() {
             }
         }
     }
-}
-
-fn point_at(poly: &[glam::DVec3], s: f64) -> glam::DVec3 {
-    let mut acc = 0.0;
-    for w in poly.windows(2) {
-        let len = w[0].distance(w[1]);
-        if len > 0.0 && acc + len >= s {
-            return w[0].lerp(w[1], ((s - acc) / len).clamp(0.0, 1.0));
-        }
-        acc += len;
-    }
-    *poly.last().unwrap()
-}
-
-fn project(route: &[glam::DVec3], p: glam::DVec3) -> f64 {
-    let mut best = (f64::INFINITY, 0.0);
-    let mut acc = 0.0;
-    for w in route.windows(2) {
-        let ab = w[1] - w[0];
-        let len = ab.length();
-        if len <= 0.0 {
-            continue;
-        }
-        let t = ((p - w[0]).dot(ab) / (len * len)).clamp(0.0, 1.0);
-        let d = p.distance_squared(w[0] + t * ab);
-        if d < best.0 {
-            best = (d, acc + t * len);
-        }
-        acc += len;
-    }
-    best.1
 }

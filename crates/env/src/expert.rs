@@ -253,7 +253,8 @@ impl Default for Expert {
 }
 
 /// Arc length of the point of `route` nearest `p`, and the route's total length, mm.
-fn project_on_route(route: &[DVec3], p: DVec3) -> (f64, f64) {
+/// Public for diagnostics (crates/env/examples/siphon_trace.rs) that place states on a route.
+pub fn project_on_route(route: &[DVec3], p: DVec3) -> (f64, f64) {
     let mut best = (f64::INFINITY, 0.0);
     let mut acc = 0.0;
     for w in route.windows(2) {
@@ -272,8 +273,8 @@ fn project_on_route(route: &[DVec3], p: DVec3) -> (f64, f64) {
     (best.1, acc)
 }
 
-/// The point at arc length `s` along a polyline (clamped to it).
-fn point_at(poly: &[DVec3], s: f64) -> DVec3 {
+/// The point at arc length `s` along a polyline (clamped to it); the origin for an empty one.
+pub fn point_at(poly: &[DVec3], s: f64) -> DVec3 {
     let mut acc = 0.0;
     for w in poly.windows(2) {
         let len = w[0].distance(w[1]);

@@ -107,7 +107,7 @@ pub use episode::{
     SiphonSpans, StepInfo, StepOutcome, TipForceReadings, TruncationReason,
 };
 pub use error::{EnvError, Result};
-pub use expert::{Expert, ExpertParams};
+pub use expert::{point_at, project_on_route, Expert, ExpertParams};
 pub use fingerprint::{geometry_sha256, sha256_hex};
 pub use irl_model::{
     DenseLayer, IrlModelInfo, IrlModelPaths, IrlRewardModel, IrlRewardNet, IRL_MODEL_FILE,
